@@ -58,11 +58,11 @@ CACHE ?= .cache/runs
 FIG_DIR := figures
 FIG_NAMES := fig3 fig4 fig5 fig6 fig7 fig8 fig9 fig10 fig11 fig12 fig13
 FIGURES := $(FIG_NAMES:%=$(FIG_DIR)/%.png)
-# The same files granchan.cache.simulation_code() hashes into the cache key.
-SIM_CODE := $(filter-out $(addprefix granchan/,cache.py report.py animate.py measured.py \
-  fit.py synth.py objective.py export.py),$(wildcard granchan/*.py)) $(wildcard granchan/kernels/*.py)
-PLOT_CODE := $(wildcard granchan/figures/*.py granchan/analysis/*.py) granchan/cache.py \
-  granchan/measured.py granchan/cli/plot.py
+# The same files granchan.batch.cache.code_digest() hashes into the cache key: one
+# definition (granchan/batch/code_files.py, standard library only) for both.
+SIM_CODE := $(shell $(PYTHON) granchan/batch/code_files.py)
+PLOT_CODE := $(wildcard granchan/figures/*.py granchan/analysis/*.py) granchan/batch/cache.py \
+  granchan/io/measured.py granchan/cli/plot.py
 CHAIN_CONFIGS := configs/chain64.toml configs/chain64-undamped.toml
 VARIANT_CONFIGS := $(addprefix configs/hex121-,axial.toml rotational.toml axial-damping.toml \
   rotational-damping.toml)
@@ -88,7 +88,7 @@ $(FIGURES): $(FIG_DIR)/%.png: $(SIM_CODE) $(PLOT_CODE) | $(RUNS_STAMP)
 	$(GRANCHAN) plot $* -o $(FIG_DIR) --cache $(CACHE) --quiet
 
 $(FIG_DIR)/REPORT.md: $(CHAIN_CONFIGS) $(VARIANT_CONFIGS) $(SPEED_CONFIGS) $(SIM_CODE) \
-  $(PLOT_CODE) granchan/report.py granchan/report_markdown.py | $(RUNS_STAMP)
+  $(PLOT_CODE) granchan/report/study.py granchan/report/markdown.py | $(RUNS_STAMP)
 	$(PY) -m granchan.report -o $@ --cache $(CACHE) --jobs $(JOBS)
 
 $(FIG_NAMES): %: $(FIG_DIR)/%.png

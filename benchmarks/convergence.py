@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granchan.config import load_config
+from granchan.model.config import load_config
 from granchan.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]

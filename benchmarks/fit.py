@@ -1,6 +1,6 @@
 """Fit speed: wall time and simulations of the two single-constant fits.
 
-The paper's two fits, on synthetic data (granchan.synth: 3% gain noise,
+The paper's two fits, on synthetic data (granchan.fitting.synth: 3% gain noise,
 2 us trigger jitter, 5 trials, seed 1) made with the paper's constants:
 
 - a_n on a 1D chain (36 beads, tangential off, dt 1e-7 s, 1.2 ms), from 3e-3;
@@ -21,11 +21,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from granchan.config import load_config
-from granchan.fit import FitProblem, fit, parse_parameter
-from granchan.measured import read_measured
+from granchan.model.config import load_config
+from granchan.fitting.fit import FitProblem, fit, parse_parameter
+from granchan.io.measured import read_measured
 from granchan.simulate import simulate
-from granchan.synth import synthesize, write_text_atomic
+from granchan.fitting.synth import synthesize, write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAIN = ("[geometry]\nkind = \"chain\"\nbeads = 36\n[contact]\ntangential = false\n"

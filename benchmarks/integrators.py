@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from granchan.analysis import find_peaks
-from granchan.config import load_config
+from granchan.model.config import load_config
 from granchan.simulate import simulate
 
 SHARES = ("rotational_kinetic", "tangential_damping_loss", "friction_loss")

@@ -32,8 +32,8 @@ REPEATS = 3
 
 def case(n: int, integrator: str, threads: int, steps: int) -> dict:
     """Run one case in this process; returns its measurements."""
-    from granchan.config import load_config
-    from granchan.geometry import build_packing
+    from granchan.model.config import load_config
+    from granchan.model.geometry import build_packing
     from granchan.simulate import simulate
 
     side = math.ceil(math.sqrt(n))
@@ -75,7 +75,7 @@ def main(argv=None):
         n, integrator, threads, steps = args.case
         print(json.dumps(case(int(float(n)), integrator, int(threads), int(steps))))
         return
-    from granchan.executor import default_workers
+    from granchan.batch.executor import default_workers
 
     threads = args.threads or default_workers()
     print(f"hex-packing, dt = 5e-8 s; serial and {threads} threads; one fresh process per case")

@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from granchan.config import load_config
+from granchan.model.config import load_config
 from granchan.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]

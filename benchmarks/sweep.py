@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from granchan.sweep import run_sweep
+from granchan.batch.sweep import run_sweep
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hex121.toml"
 

@@ -5,9 +5,9 @@ reproduces Yang & Sutton (2015), "Nonlinear wave propagation in a hexagonally
 packed granular channel under rotational dynamics", Int. J. Solids Struct.,
 doi:10.1016/j.ijsolstr.2015.07.017, and goes past it.
 
-Data flows one way: TOML file -> :mod:`granchan.config` -> :mod:`granchan.geometry`
-(a :class:`~granchan.geometry.Packing`) -> :mod:`granchan.kernels` (via
-:mod:`granchan.simulate`) -> run file (:mod:`granchan.runfile`) -> analysis,
+Data flows one way: TOML file -> :mod:`granchan.model.config` -> :mod:`granchan.model.geometry`
+(a :class:`~granchan.model.geometry.Packing`) -> :mod:`granchan.kernels` (via
+:mod:`granchan.simulate`) -> run file (:mod:`granchan.io.runfile`) -> analysis,
 fits and figures.
 """
 

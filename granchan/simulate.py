@@ -4,9 +4,9 @@
 and fits call too. Order of one run (see also ``kernels.dem.integrate``):
 
 1. build the packing from the config (relaxed to its static equilibrium
-   first when the config has ``[precompression]``: granchan.precompress) and
+   first when the config has ``[precompression]``: granchan.model.precompress) and
    the contact lists (cell grid with a Verlet skin) with their contact
-   coefficients (granchan.contact);
+   coefficients (granchan.model.contact);
 2. integrate in chunks (for the progress callback); a chunk ends early when
    a particle has moved half a skin, and the lists are then rebuilt with
    the tangential displacements of surviving contacts carried over;
@@ -31,10 +31,10 @@ from typing import Callable
 import numba
 import numpy as np
 
-from granchan.config import Config
-from granchan.contact import pair_coefficients, wall_coefficients
-from granchan.geometry import Packing, build_packing
-from granchan.precompress import precompress
+from granchan.model.config import Config
+from granchan.model.contact import pair_coefficients, wall_coefficients
+from granchan.model.geometry import Packing, build_packing
+from granchan.model.precompress import precompress
 from granchan.kernels import dem
 from granchan.kernels import parallel, verlet
 from granchan.kernels.neighbors import build_pairs, build_wall_contacts, carry_over
@@ -120,7 +120,7 @@ class _Contacts:
         wall_of, wall_particle = build_wall_contacts(position, p.radius, p.wall_point,
                                                      p.wall_normal, self.skin)
         if p.wall_passes_striker is not None and p.wall_passes_striker.any():
-            # the precompression stop holds the beads, not the striker (granchan.precompress)
+            # the precompression stop holds the beads, not the striker (granchan.model.precompress)
             keep = ~((wall_particle == 0) & p.wall_passes_striker[wall_of])
             wall_of, wall_particle = wall_of[keep], wall_particle[keep]
         self.pair_slip = carry_over(self.pair_i, self.pair_j, pair_slip, pair_i, pair_j, n)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from granchan.config import load_config
+from granchan.model.config import load_config
 from granchan.simulate import simulate
 
 STEEL_R = 9.525e-3

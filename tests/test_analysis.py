@@ -15,10 +15,10 @@ from scipy import stats
 from granchan.analysis import (LEDGER_TERMS, compare_energy, contact_peaks, energy_at,
                                energy_series, find_peaks, nesterenko_speed, pooled_fit,
                                power_law_fit, wave_speeds, wave_table)
-from granchan.config import load_config
+from granchan.model.config import load_config
 from granchan.errors import InputError
 from granchan.kernels.dem import ENERGY_TERMS
-from granchan.runfile import read_run, write_run
+from granchan.io.runfile import read_run, write_run
 from granchan.simulate import simulate
 
 from conftest import STEEL_E, STEEL_M, STEEL_NU, STEEL_R, hertz_coefficient, run_text

@@ -6,10 +6,10 @@ from matplotlib import animation
 from PIL import Image
 from typer.testing import CliRunner
 
-from granchan.animate import animate, bead_forces
+from granchan.figures.animate import animate, bead_forces
 from granchan.cli import app
-from granchan.config import load_config
-from granchan.runfile import read_run, write_run
+from granchan.model.config import load_config
+from granchan.io.runfile import read_run, write_run
 from granchan.simulate import simulate
 
 runner = CliRunner()

@@ -11,8 +11,8 @@ from typer.testing import CliRunner
 
 from granchan.analysis import compare_energy, energy_series, wave_table
 from granchan.cli import app
-from granchan.config import load_config
-from granchan.runfile import read_run, write_run
+from granchan.model.config import load_config
+from granchan.io.runfile import read_run, write_run
 from granchan.simulate import simulate
 
 runner = CliRunner()

@@ -8,8 +8,8 @@ import pytest
 from typer.testing import CliRunner
 
 from granchan.cli import app
-from granchan.config import load_config
-from granchan.measured import read_measured
+from granchan.model.config import load_config
+from granchan.io.measured import read_measured
 
 runner = CliRunner()
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from granchan.contact import damping_from_restitution, restitution_from_damping
+from granchan.model.contact import damping_from_restitution, restitution_from_damping
 
 from conftest import STEEL_M, STEEL_R, hertz_coefficient, run_text
 

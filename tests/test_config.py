@@ -4,7 +4,7 @@ import pytest
 from typer.testing import CliRunner
 
 from granchan.cli import app
-from granchan.config import load_config, parse_override, parse_time
+from granchan.model.config import load_config, parse_override, parse_time
 from granchan.errors import ConfigError
 
 runner = CliRunner()

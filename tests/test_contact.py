@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from granchan.contact import (FRICTION, HERTZ, MINDLIN, NORMAL_DAMPING, TANGENTIAL_DAMPING,
+from granchan.model.contact import (FRICTION, HERTZ, MINDLIN, NORMAL_DAMPING, TANGENTIAL_DAMPING,
                               normal_compliance, pair_coefficients, shear_compliance,
                               wall_coefficients)
 from granchan.kernels.neighbors import build_pairs, build_wall_contacts, carry_over

@@ -1,11 +1,11 @@
-"""granchan.executor: tasks in this process, on local processes and on a Dask cluster."""
+"""granchan.batch.executor: tasks in this process, on local processes and on a Dask cluster."""
 
 import os
 
 import pytest
 
 from granchan.errors import ConfigError, SimulationError
-from granchan.executor import (DaskExecutor, ProcessExecutor, SerialExecutor, call_task,
+from granchan.batch.executor import (DaskExecutor, ProcessExecutor, SerialExecutor, call_task,
                                make_executor)
 
 
@@ -19,7 +19,7 @@ def square(x):
 
 def tiny_run(_):
     """A 3-bead run; reports the process and how often the RK4 kernel was compiled in it."""
-    from granchan.config import load_config
+    from granchan.model.config import load_config
     from granchan.kernels import dem
     from granchan.simulate import simulate
 

@@ -8,9 +8,9 @@ import pytest
 from typer.testing import CliRunner
 
 from granchan.cli import app
-from granchan.config import load_config
-from granchan.export import export_run, write_xdmf
-from granchan.runfile import read_run, write_run
+from granchan.model.config import load_config
+from granchan.io.export import export_run, write_xdmf
+from granchan.io.runfile import read_run, write_run
 from granchan.simulate import simulate
 
 SMALL = """

@@ -1,4 +1,4 @@
-"""The paper's figures (granchan.figures, `granchan plot`) and the run cache (granchan.cache).
+"""The paper's figures (granchan.figures, `granchan plot`) and the run cache (granchan.batch.cache).
 
 Every figure is drawn from small versions of the paper's configs (12 beads,
 0.5 ms at dt = 1e-7 s). The tests check the numbers a figure plots against an
@@ -13,12 +13,12 @@ import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
-from granchan.cache import RunCache, run_key
+from granchan.batch.cache import RunCache, run_key
 from granchan.cli import app
-from granchan.config import load_config
+from granchan.model.config import load_config
 from granchan.figures import FIGURES, figure_configs, make_figures
 from granchan.figures._style import plotted
-from granchan.runfile import read_run, write_run
+from granchan.io.runfile import read_run, write_run
 from granchan.simulate import simulate
 
 SMALL = ("geometry.beads=12", "solver.duration=5e-4", "solver.dt=1e-7")
@@ -188,7 +188,7 @@ def test_measured_overlay_shows_trial_means(cache, tmp_path, fresh):
                      zip(result.sensor_time[keep], result.sensor_force[keep, k])]
     csv = tmp_path / "measured.csv"
     csv.write_text("\n".join(rows) + "\n")
-    from granchan.measured import read_measured
+    from granchan.io.measured import read_measured
 
     measured = read_measured(csv)
     six = make_figures(["fig6"], cache, SMALL, measured)["fig6"].data["measured"]

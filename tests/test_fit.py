@@ -1,6 +1,6 @@
 """Fitting model constants to (synthetic) measurements: recovery, uncertainties, machinery.
 
-The data are made by granchan.synth from a run with the paper's constants
+The data are made by granchan.fitting.synth from a run with the paper's constants
 (a_n = 6.313e-3 on the 1D chain, a_t = 6.375e-2 on the 1-2-1 channel) with
 3% gain noise and 2 us trigger jitter over 5 trials; every fit starts away
 from the truth. Statistics, not snapshots: the standard errors are checked
@@ -12,14 +12,15 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit
 
-from granchan.config import load_config
+from granchan.model.config import load_config
 from granchan.errors import ConfigError, InputError
-from granchan.fit import (FitProblem, Parameter, SimulationPool, covariance, fit, parse_parameter,
+from granchan.fitting.fit import (FitProblem, Parameter, SimulationPool, covariance, fit, parse_parameter,
                           parse_profile, profile_scan, write_fitted_config)
-from granchan.measured import read_measured
-from granchan.objective import PeakTarget
+from granchan.io.measured import read_measured
+from granchan.fitting.objective import PeakTarget
 from granchan.simulate import simulate
-from granchan.synth import synthesize, write_text_atomic
+from granchan.fitting.synth import synthesize
+from granchan.io.atomic import write_text
 
 AXIAL, ROTATIONAL = 6.313e-3, 6.375e-2
 
@@ -65,7 +66,7 @@ def channel():
 def measured(tmp_path, truth, seed, name="m.csv", **kw):
     """Synthesize from (config, result) and read back through the CSV reader."""
     config, result = truth
-    path = write_text_atomic(tmp_path / name, synthesize(config, seed=seed, result=result, **kw))
+    path = write_text(tmp_path / name, synthesize(config, seed=seed, result=result, **kw))
     return read_measured(path)
 
 

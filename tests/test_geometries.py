@@ -20,10 +20,10 @@ import math
 import numpy as np
 import pytest
 
-from granchan.config import load_config
-from granchan.contact import HERTZ, pair_coefficients
+from granchan.model.config import load_config
+from granchan.model.contact import HERTZ, pair_coefficients
 from granchan.errors import ConfigError
-from granchan.geometry import build_packing
+from granchan.model.geometry import build_packing
 from granchan.simulate import simulate
 
 R = 9.525e-3

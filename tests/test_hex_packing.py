@@ -5,9 +5,9 @@ import pytest
 
 from conftest import STEEL_R, run_text
 
-from granchan.config import hex_packing_beads, load_config
+from granchan.model.config import hex_packing_beads, load_config
 from granchan.errors import ConfigError
-from granchan.geometry import build_packing
+from granchan.model.geometry import build_packing
 from granchan.kernels.neighbors import build_pairs
 
 R = STEEL_R

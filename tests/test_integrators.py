@@ -10,11 +10,11 @@ from conftest import STEEL_M, run_text
 
 import granchan.simulate as simulate_module
 from granchan.cli import app
-from granchan.config import load_config
+from granchan.model.config import load_config
 from granchan.errors import ConfigError
-from granchan.geometry import build_packing
+from granchan.model.geometry import build_packing
 from granchan.kernels import dem, parallel
-from granchan.runfile import write_run
+from granchan.io.runfile import write_run
 from granchan.simulate import _Contacts, simulate
 
 CHANNEL = """

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from granchan.config import load_config
-from granchan.contact import HERTZ, MINDLIN, pair_coefficients
+from granchan.model.config import load_config
+from granchan.model.contact import HERTZ, MINDLIN, pair_coefficients
 from granchan.errors import ConfigError
-from granchan.geometry import build_packing
-from granchan.materials import BUILTIN, resolve_materials
+from granchan.model.geometry import build_packing
+from granchan.model.materials import BUILTIN, resolve_materials
 from granchan.simulate import simulate
 
 R = 9.525e-3

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from granchan.errors import InputError
-from granchan.measured import first_peak_shifts, parse_calibration, read_measured
+from granchan.io.measured import first_peak_shifts, parse_calibration, read_measured
 
 
 def parabola_rows(sensor, trial, peak_time, peak_force, times):

@@ -11,10 +11,10 @@ import math
 import numpy as np
 import pytest
 
-from granchan.config import load_config
+from granchan.model.config import load_config
 from granchan.errors import ConfigError
-from granchan.geometry import build_packing
-from granchan.precompress import linear_sound_speed, precompress, solve_chain, solve_packing
+from granchan.model.geometry import build_packing
+from granchan.model.precompress import linear_sound_speed, precompress, solve_chain, solve_packing
 from granchan.simulate import simulate
 
 R, E, NU, M = 9.525e-3, 210e9, 0.27, 28.2e-3

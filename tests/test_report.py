@@ -1,4 +1,4 @@
-"""The reproduction report (granchan.report): its numbers, the open-choices study, the file.
+"""The reproduction report (granchan.report.study): its numbers, the open-choices study, the file.
 
 Small versions of the paper's configs (12 beads, 0.5 ms, dt = 1e-7 s) with
 the energy shares taken at 0.4 ms; each number is checked against an
@@ -8,9 +8,9 @@ independent computation from a fresh simulation.
 import numpy as np
 import pytest
 
-from granchan.cache import RunCache, run_key
+from granchan.batch.cache import RunCache, run_key
 from granchan.figures import figure_configs
-from granchan.report import (CHOICES, NUMBERS, PAPER_NUMBERS, apply_setting, headline, main,
+from granchan.report.study import (CHOICES, NUMBERS, PAPER_NUMBERS, apply_setting, headline, main,
                              run_study, verdict, write_report)
 from granchan.simulate import simulate
 

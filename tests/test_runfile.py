@@ -7,10 +7,10 @@ from typer.testing import CliRunner
 
 import granchan
 from granchan.cli import app
-from granchan.config import load_config
+from granchan.model.config import load_config
 from granchan.errors import InputError
 from granchan.kernels.dem import ENERGY_TERMS
-from granchan.runfile import read_run
+from granchan.io.runfile import read_run
 
 runner = CliRunner()
 

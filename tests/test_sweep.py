@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from granchan.cli import app
 from granchan.cli.run import run_experiment
 from granchan.errors import ConfigError
-from granchan.sweep import (Axis, SweepInterrupted, parse_vary, point_file_name, run_sweep,
+from granchan.batch.sweep import (Axis, SweepInterrupted, parse_vary, point_file_name, run_sweep,
                             sweep_points)
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hex121.toml"

@@ -1,7 +1,7 @@
 """Measurements taken from a run: peaks, wave speeds, power laws, energy shares.
 
 Everything here is numpy on the arrays a run holds; it takes a
-:class:`granchan.runfile.Run` (``read_run``) or a
+:class:`granchan.io.runfile.Run` (``read_run``) or a
 :class:`granchan.simulate.RunResult` alike and never reaches back into the
 solver. SI units throughout.
 

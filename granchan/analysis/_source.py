@@ -1,8 +1,8 @@
 """Read what analysis needs from a run file (``Run``) or a fresh ``RunResult`` alike.
 
-A :class:`granchan.runfile.Run` carries ``sensor_particle`` and
+A :class:`granchan.io.runfile.Run` carries ``sensor_particle`` and
 ``initial_position``; a :class:`granchan.simulate.RunResult` carries its
-:class:`granchan.geometry.Packing`. Both have ``sensor_time``,
+:class:`granchan.model.geometry.Packing`. Both have ``sensor_time``,
 ``sensor_force``, ``energy``, ``initial_energy`` and the saved states.
 """
 
@@ -44,7 +44,7 @@ def elastic_constants(run) -> tuple[np.ndarray, np.ndarray]:
         return (np.asarray(packing.youngs_modulus, dtype=float),
                 np.asarray(packing.poisson_ratio, dtype=float))
     # A run file records the resolved config; every particle is of its material.
-    from granchan.config import load_config
+    from granchan.model.config import load_config
     from granchan.errors import ConfigError
 
     try:

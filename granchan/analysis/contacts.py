@@ -5,7 +5,7 @@ between two beads, which a sensor does not read: a chain sensor averages a
 bead's two contacts, whose peaks come at different times (MODEL.md, "Things
 that are easy to get wrong"). This module recomputes the elastic normal force
 of every bead-bead contact, F = A d_n^1.5 (Eqs 1, 3, 4; A per pair as in
-:mod:`granchan.contact`), at each saved state and finds its peak.
+:mod:`granchan.model.contact`), at each saved state and finds its peak.
 
 Only the elastic (Hertz) part is included: the damping force c_n d_n' needs
 velocities along the contact and is zero in undamped runs, the case in which
@@ -23,7 +23,7 @@ import numpy as np
 
 from granchan.analysis._source import describe, elastic_constants, radii, states
 from granchan.analysis.waves import find_peaks
-from granchan.contact import normal_compliance
+from granchan.model.contact import normal_compliance
 from granchan.errors import InputError
 
 __all__ = ["ContactPeaks", "contact_peaks"]

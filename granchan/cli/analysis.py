@@ -1,7 +1,7 @@
 """``granchan waves`` and ``granchan energy``: measurements from run files.
 
 Thin commands over :mod:`granchan.analysis`: each reads run files through
-:func:`granchan.runfile.read_run` (which names what a file lacks), computes
+:func:`granchan.io.runfile.read_run` (which names what a file lacks), computes
 with the library, and prints a rich table for people or JSON/CSV on stdout
 for scripts. Tables show ms and N; JSON and CSV are SI (s, N, m/s, J).
 """
@@ -21,9 +21,9 @@ from rich.table import Table
 from granchan.analysis import (SERIES, compare_energy, energy_at, energy_series, pooled_fit,
                                power_law_fit, wave_table)
 from granchan.cli._app import app, console, friendly, out
-from granchan.config import parse_time
+from granchan.model.config import parse_time
 from granchan.errors import ConfigError
-from granchan.runfile import read_run
+from granchan.io.runfile import read_run
 
 # Row names of the energy table, with the ledger symbol of MODEL.md.
 ENERGY_LABELS = {

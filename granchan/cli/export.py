@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from granchan.cli._app import app, friendly, out
-from granchan.export import FORMATS, export_run
+from granchan.io.export import FORMATS, export_run
 
 
 @app.command("export")

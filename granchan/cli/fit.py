@@ -1,7 +1,7 @@
 """``granchan fit`` and ``granchan synth``: model constants from measured sensor data.
 
-Thin commands over :mod:`granchan.fit`, :mod:`granchan.measured` and
-:mod:`granchan.synth`; :func:`plot_fit` draws measured against fitted peaks
+Thin commands over :mod:`granchan.fitting.fit`, :mod:`granchan.io.measured` and
+:mod:`granchan.fitting.synth`; :func:`plot_fit` draws measured against fitted peaks
 (and waveforms, and the profile) with matplotlib's Agg canvas, no pyplot.
 """
 
@@ -17,13 +17,14 @@ import typer
 from rich.table import Table
 
 from granchan.cli._app import app, console, friendly, out
-from granchan.config import load_config, parse_time
+from granchan.model.config import load_config, parse_time
 from granchan.errors import ConfigError
-from granchan.fit import (FitProblem, FitResult, Profile, SimulationPool, fit, parse_parameter,
+from granchan.fitting.fit import (FitProblem, FitResult, Profile, SimulationPool, fit, parse_parameter,
                           parse_profile, profile_scan, write_fitted_config)
-from granchan.measured import parse_calibration, read_measured
-from granchan.objective import DEFAULT_WINDOW, PeakTarget, WaveformTarget
-from granchan.synth import DEFAULT_EVERY, DEFAULT_JITTER, synthesize, write_text_atomic
+from granchan.io.measured import parse_calibration, read_measured
+from granchan.fitting.objective import DEFAULT_WINDOW, PeakTarget, WaveformTarget
+from granchan.fitting.synth import DEFAULT_EVERY, DEFAULT_JITTER, synthesize
+from granchan.io.atomic import atomic_path, write_text
 
 ALIGN = ("none", "first-peak")
 
@@ -127,7 +128,7 @@ def synth_cli(
     text = synthesize(cfg, trials=trials, noise=noise, jitter=parse_time(jitter, "--jitter"),
                       seed=seed, every=parse_time(every, "--every"), peaks=peaks,
                       calibration=calibration, overrides=set_)
-    write_text_atomic(output, text)
+    write_text(output, text)
     rows = sum(1 for line in text.splitlines() if line and not line.startswith("#")) - 1
     console.print(f"wrote {output}: {rows} rows of synthetic data from {config}")
 
@@ -308,12 +309,6 @@ def plot_fit(path, problem: FitProblem, result: FitResult | None = None,
         ax.set_xlabel(prof.key)
         ax.set_ylabel("chi-square")
         ax.legend(fontsize=8)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
+    with atomic_path(path) as tmp:
         figure.savefig(tmp, format=figure_format(path), dpi=120)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path

@@ -36,7 +36,7 @@ def plot_cli(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="No progress bar or summary."),
 ):
     """Draw the paper's figures from cached (or freshly simulated) runs."""
-    from granchan.cache import DEFAULT_CACHE_DIR, RunCache
+    from granchan.batch.cache import DEFAULT_CACHE_DIR, RunCache
     from granchan.figures import FIGURES, FORMATS, figure_runs, make_figures, resolve_names
 
     if list_:
@@ -64,7 +64,7 @@ def plot_cli(
         return
     data = None
     if measured is not None:
-        from granchan.measured import read_measured
+        from granchan.io.measured import read_measured
         data = read_measured(measured)
     results = make_figures(names, run_cache, set_, data)
     for name, result in results.items():
@@ -92,8 +92,8 @@ def animate_cli(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="No messages."),
 ):
     """Animate a run: beads coloured by force or speed, spin shown by a rotating radius."""
-    from granchan.animate import animate
-    from granchan.runfile import read_run
+    from granchan.figures.animate import animate
+    from granchan.io.runfile import read_run
 
     result = animate(read_run(run), output, color_by=color, fps=fps, every=every, dpi=dpi)
     if not quiet:

@@ -11,8 +11,8 @@ from rich.table import Table
 
 from granchan.analysis import find_peaks
 from granchan.cli._app import app, console, fail, friendly, out
-from granchan.config import load_config
-from granchan.runfile import write_run
+from granchan.model.config import load_config
+from granchan.io.runfile import write_run
 from granchan.simulate import simulate
 
 

@@ -11,7 +11,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from granchan.cli._app import app, console, fail, friendly, out
-from granchan.sweep import SweepInterrupted, SweepResult, run_sweep, show_value
+from granchan.batch.sweep import SweepInterrupted, SweepResult, run_sweep, show_value
 
 
 def _percent(value) -> str:

@@ -1,7 +1,7 @@
 """The paper's Figs 3-13, one function per figure, drawn from simulated runs.
 
 Each figure function takes ``{label: run}`` (runs read from the cache,
-:mod:`granchan.cache`) and an optional measured data set, and returns a
+:mod:`granchan.batch.cache`) and an optional measured data set, and returns a
 :class:`~granchan.figures.result.FigureResult`: the matplotlib figure and
 the arrays it plots. :data:`FIGURES` says which runs each figure needs:
 
@@ -17,14 +17,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
-from granchan.cache import RunCache
-from granchan.config import Config
+from granchan.batch.cache import RunCache
+from granchan.model.config import Config
 from granchan.errors import InputError
 from granchan.figures import chain, channel, energy, speeds
 from granchan.figures._cases import case_configs
 from granchan.figures.result import FORMATS, FigureResult
-from granchan.measured import Measured
-from granchan.runfile import read_run
+from granchan.io.measured import Measured
+from granchan.io.runfile import read_run
 
 
 @dataclass(frozen=True)

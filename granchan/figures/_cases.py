@@ -18,7 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-from granchan.config import Config, load_config
+from granchan.model.config import Config, load_config
 from granchan.errors import InputError
 
 CHAIN = {"damped": "chain64.toml", "undamped": "chain64-undamped.toml"}

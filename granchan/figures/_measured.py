@@ -1,6 +1,6 @@
 """Measured data (``--measured CSV``) reduced to what the paper's figures overlay.
 
-The CSV formats and their validation are :mod:`granchan.measured`'s
+The CSV formats and their validation are :mod:`granchan.io.measured`'s
 (issue 4: ``sensor,trial,time_s,force_N`` waveforms, or
 ``sensor,trial,peak_force_N[,peak_time_s]`` peaks). ``sensor`` is the sensor
 position number (1-based), as on the figures' axes. Here the records are
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granchan.errors import InputError
-from granchan.measured import Measured
+from granchan.io.measured import Measured
 
 
 @dataclass

@@ -17,7 +17,7 @@ from granchan.analysis import energy_series, wave_table
 from granchan.figures import _style as style
 from granchan.figures._measured import first_trial_traces, peak_stats
 from granchan.figures.result import FigureResult
-from granchan.measured import Measured
+from granchan.io.measured import Measured
 
 
 @style.styled

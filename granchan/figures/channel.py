@@ -22,7 +22,7 @@ from granchan.figures import _style as style
 from granchan.figures._cases import SENSOR_POSITIONS
 from granchan.figures._measured import first_trial_traces, peak_stats, speed_stats
 from granchan.figures.result import FigureResult
-from granchan.measured import Measured
+from granchan.io.measured import Measured
 
 
 def _positions(run) -> int:

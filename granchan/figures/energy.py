@@ -18,7 +18,7 @@ from typing import Mapping
 from granchan.analysis import compare_energy, energy_series
 from granchan.figures import _style as style
 from granchan.figures.result import FigureResult
-from granchan.measured import Measured
+from granchan.io.measured import Measured
 
 SHARE_TIME = 1e-3  # [s] where the paper quotes its energy shares
 

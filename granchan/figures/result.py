@@ -9,6 +9,7 @@ from matplotlib.figure import Figure
 
 from granchan.errors import InputError
 from granchan.figures._style import DPI
+from granchan.io.atomic import atomic_path
 
 FORMATS = ("png", "pdf", "svg")
 
@@ -36,12 +37,8 @@ class FigureResult:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / f"{self.name}.{fmt}"
-        tmp = path.with_name(f".{path.name}.tmp")
-        try:
+        with atomic_path(path) as tmp:
             self.figure.savefig(tmp, format=fmt, dpi=DPI, metadata=_metadata(fmt))
-            tmp.replace(path)
-        finally:
-            tmp.unlink(missing_ok=True)
         return path
 
 

@@ -11,7 +11,7 @@ Integrating the ledger with the same RK4 as the motion makes each term the
 integral of its own rate, so closure of
 ``E0 = KE + KE_rot + PE + E_s + D_n + D_t + D_c - W_K`` is a real check.
 
-Contact rows are ``[A, K_coef, cn_coef, ct_coef, mu]`` (granchan.contact).
+Contact rows are ``[A, K_coef, cn_coef, ct_coef, mu]`` (granchan.model.contact).
 
 Per contact (Eqs 1-16):
   d_n = R_i + R_j - |s_j - s_i|, n = (s_j - s_i)/|.|, t = (-n_y, n_x)
@@ -69,7 +69,7 @@ def _contact(overlap, nx, nz, rvx, rvz, spin, slip, hertz, k_coef, cn_coef, ct_c
 
     spin: (a_i w_i + a_j w_j), the rotational part of the slip rate [m/s];
     slip: the stored tangential displacement d_t [m]; hertz ... mu: the
-    contact's coefficient row (granchan.contact). With ``truncate`` the
+    contact's coefficient row (granchan.model.contact). With ``truncate`` the
     step-start Coulomb truncation is applied to the slip first.
     Returns f_normal, f_tangent [N] (force on i is -f_n n - f_t t), the slip
     after truncation [m], its rate d_t' [m/s], the spring energy the

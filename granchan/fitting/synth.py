@@ -32,7 +32,7 @@ import numpy as np
 
 from granchan import __version__
 from granchan.analysis import find_peaks
-from granchan.config import Config
+from granchan.model.config import Config
 from granchan.errors import ConfigError, SimulationError
 from granchan.simulate import simulate
 
@@ -148,15 +148,4 @@ def _show(value) -> str:
     return str(value)
 
 
-def write_text_atomic(path: str | Path, text: str) -> Path:
-    """Write ``text`` to a temporary file beside ``path`` and rename it: never a half file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+

@@ -12,10 +12,10 @@ Two parts:
    paper's numbers is re-measured, so the report can say which settings
    bring which number closest, and by how much.
 
-This module measures; :mod:`granchan.report_markdown` writes the tables.
+This module measures; :mod:`granchan.report.markdown` writes the tables.
 Run it with ``make report`` or ``python -m granchan.report -o figures/REPORT.md``.
 Every value comes from a simulation through the run cache
-(:mod:`granchan.cache`), so a second run only re-measures.
+(:mod:`granchan.batch.cache`), so a second run only re-measures.
 """
 
 from __future__ import annotations
@@ -32,12 +32,13 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from granchan.analysis import compare_energy, energy_series, power_law_fit, wave_table
-from granchan.cache import DEFAULT_CACHE_DIR, RunCache
-from granchan.config import Config
+from granchan.batch.cache import DEFAULT_CACHE_DIR, RunCache
+from granchan.model.config import Config
 from granchan.errors import GranchanError
 from granchan.figures._cases import SENSOR_POSITIONS, STRIKER_SPEEDS, case_configs
 from granchan.figures.speeds import fig8_points
-from granchan.runfile import read_run
+from granchan.io.runfile import read_run
+from granchan.io.atomic import write_text
 
 SHARE_TIME = 1e-3  # [s] the paper's "1 ms point" (Sec 4.3)
 NEGLIGIBLE = 0.1  # a change below this fraction of a number's stated precision is no change
@@ -384,16 +385,11 @@ def write_report(path: str | Path, cache: RunCache, *, study: bool = True,
     longer shows the paper's set-up; for tests and what-if studies);
     at: the time of the energy shares [s]; choices: the open choices studied.
     """
-    from granchan.report_markdown import render  # markdown reads this module's tables
+    from granchan.report.markdown import render  # markdown reads this module's tables
 
     head = headline(cache, overrides, at)
     result = run_study(cache, tuple(choices), overrides, at) if study else None
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(render(head, result), encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return write_text(path, render(head, result))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -17,7 +17,7 @@ Outputs, in ``output_dir`` (default ``runs/<config name>-sweep``):
 
 - one run file per point, ``<name>_<point:04d>_<key=value>...h5`` (the
   point number and its values, so names are deterministic and unique),
-  written atomically by :func:`granchan.runfile.write_run`;
+  written atomically by :func:`granchan.io.runfile.write_run`;
 - ``index.csv``: one row per point: its number, values, status, run file,
   message, and its summary: peak force at the first and last sensor [N],
   the energy ledger's terms at the last sample as shares of E0, the closure
@@ -29,7 +29,7 @@ again), ``unstable`` (simulated; the run stopped, its file says why),
 ``failed`` (an invalid value, or an error in the task: the message says
 which; no file), ``interrupted`` (not run: Ctrl-C).
 
-Points go to a :mod:`granchan.executor` executor: local processes
+Points go to a :mod:`granchan.batch.executor` executor: local processes
 (``workers``, default all cores) or a Dask cluster (``scheduler``). Each
 point is simulated from the config file's text and its overrides, exactly
 as ``granchan run CONFIG --set ...`` would, so its run file holds the same
@@ -54,10 +54,11 @@ from typing import Any, Callable, Mapping, Sequence
 import h5py
 import numpy as np
 
-from granchan.config import SCHEMA, Config, load_config, parse_override
+from granchan.model.config import SCHEMA, Config, load_config, parse_override
 from granchan.errors import ConfigError, InputError
-from granchan.executor import Executor, make_executor
+from granchan.batch.executor import Executor, make_executor
 from granchan.kernels.dem import ENERGY_TERMS
+from granchan.io.atomic import stray_temporaries, write_text
 
 INDEX_NAME = "index.csv"
 SUMMARY_COLUMNS = ("peak_force_first", "peak_force_last", "first_sensor", "last_sensor") \
@@ -227,7 +228,7 @@ def run_point(task: PointTask) -> dict:
 
     Raises ConfigError for an invalid point (the executor reports it).
     """
-    from granchan.runfile import write_run
+    from granchan.io.runfile import write_run
     from granchan.simulate import simulate
 
     config = task.config()
@@ -357,7 +358,7 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
               progress: Callable[[PointResult, int, int], None] | None = None) -> SweepResult:
     """Run a sweep (module docstring); returns every point's result, in point order.
 
-    workers / scheduler choose the executor (granchan.executor.make_executor)
+    workers / scheduler choose the executor (granchan.batch.executor.make_executor)
     unless ``executor`` is given. progress(point, done, total) is called as
     each point finishes (resumed and failed points first).
     Raises ConfigError (bad --vary / --set / config) before anything runs,
@@ -420,7 +421,7 @@ def _record(point: PointResult, outcome) -> None:
 
 
 def _read_summary(point: PointResult) -> None:
-    from granchan.runfile import read_run
+    from granchan.io.runfile import read_run
 
     try:
         point.summary = summarize(read_run(point.output, states=False))
@@ -438,9 +439,9 @@ def _settle_interrupted(points: Sequence[PointResult], tasks: Sequence[PointTask
 
 
 def _remove_partial(points: Sequence[PointResult]) -> None:
-    """Temporary files a stopped worker may have left (write_run's ``.<name>.<pid>.tmp``)."""
+    """Temporary files a stopped worker may have left (granchan.io.atomic)."""
     for point in points:
-        for stray in point.output.parent.glob(f".{point.output.name}.*.tmp"):
+        for stray in stray_temporaries(point.output):
             stray.unlink(missing_ok=True)
 
 
@@ -455,10 +456,7 @@ def write_index(result: SweepResult) -> Path:
         writer.writerow([point.index, *(show_value(point.values[k]) for k in result.keys),
                          point.status, point.output.name, point.message,
                          *(_csv_number(summary.get(k)) for k in SUMMARY_COLUMNS)])
-    tmp = result.index_path.with_name(f".{result.index_path.name}.{os.getpid()}.tmp")
-    tmp.write_text(buffer.getvalue(), encoding="utf-8")
-    os.replace(tmp, result.index_path)
-    return result.index_path
+    return write_text(result.index_path, buffer.getvalue())
 
 
 def _csv_number(value) -> str:

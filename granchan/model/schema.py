@@ -1,7 +1,7 @@
 """The config schema: every key granchan's TOML configs accept, with its type,
 default and range, and the checks of one value against its key.
 
-This is the single list of keys (granchan.config validates against it): a key
+This is the single list of keys (granchan.model.config validates against it): a key
 not here is an error. Defaults are the paper's values (Yang & Sutton 2015,
 chrome steel E52100); a default may depend on keys resolved before it (e.g.
 the number of beads on ``geometry.kind``).
@@ -71,7 +71,7 @@ DEFECT_FIELDS = {
     "radius": _positive(None, "chain: [m] radius of that bead"),
 }
 
-MATERIAL_FIELDS = {  # one [materials.NAME] table (granchan.materials)
+MATERIAL_FIELDS = {  # one [materials.NAME] table (granchan.model.materials)
     "base": Key("str", None, doc="a built-in material to start from"),
     "radius": _positive(None, "[m] default: the base's, or material.radius"),
     "youngs_modulus": _positive(None, "[Pa]"),
@@ -128,7 +128,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "mass": _positive(None, "[kg] bead mass (default 28.2e-3); exclusive with density"),
         "density": _positive(None, "[kg/m^3] exclusive with mass"),
     },
-    # [materials.NAME] tables: named bead materials (granchan.materials); the keys
+    # [materials.NAME] tables: named bead materials (granchan.model.materials); the keys
     # of this section are the names, each checked against MATERIAL_FIELDS.
     "materials": {},
     "geometry": {

@@ -23,7 +23,7 @@ along the bead numbers) and ``[[geometry.defect]]`` tables; the striker in
 the built-in names below may be used without a table. A config may instead
 give an array of ``[[material]]`` tables, each with a ``name`` (TOML forbids
 ``material`` being both a table and an array, so it is one or the other):
-granchan.config turns the one named "default", or else the first, into
+granchan.model.config turns the one named "default", or else the first, into
 ``[material]`` and the others into ``[materials.NAME]``.
 
 A material is a bead species: elastic constants, density (or a mass at its

@@ -32,7 +32,8 @@ import h5py
 import numpy as np
 
 from granchan.errors import ConfigError, InputError
-from granchan.runfile import read_run
+from granchan.io.runfile import read_run
+from granchan.io.atomic import write_text
 
 FORMATS = ("xdmf", "lammps-dump", "csv", "vtk")
 
@@ -127,15 +128,8 @@ def write_xdmf(run_path: str | Path, output: str | Path | None = None) -> Path:
             attr = _attribute_element(grid, name)
             _slab(attr, href, f"/state/{name}", (steps, n), (t, 0), (1, n), (n,))
     ET.indent(root)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text('<?xml version="1.0" ?>\n' + ET.tostring(root, encoding="unicode")
-                       + "\n", encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    return write_text(path, '<?xml version="1.0" ?>\n' + ET.tostring(root, encoding="unicode")
+                      + "\n")
 
 
 def _dims(shape) -> str:

@@ -6,7 +6,7 @@ coloured by
 
 - ``"force"``: the largest elastic normal force among the bead's bead-bead
   contacts, F = A d_n^1.5 (Eqs 1, 3, 4; A per pair as in
-  :mod:`granchan.contact`), recomputed from the saved positions. Damping
+  :mod:`granchan.model.contact`), recomputed from the saved positions. Damping
   and wall forces are not included (a run file keeps states, not forces);
 - ``"speed"``: the bead's speed |v| [m/s].
 
@@ -29,10 +29,10 @@ from matplotlib.colors import PowerNorm
 from matplotlib.figure import Figure
 from scipy.spatial import cKDTree
 
-from granchan.config import load_config
-from granchan.contact import hertz_coefficient, normal_compliance
+from granchan.model.config import load_config
+from granchan.model.contact import hertz_coefficient, normal_compliance
 from granchan.errors import ConfigError, InputError
-from granchan.runfile import Run
+from granchan.io.runfile import Run
 
 COLOR_BY = ("force", "speed")
 SUFFIXES = (".mp4", ".gif")

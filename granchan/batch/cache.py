@@ -13,7 +13,7 @@ solver invalidates every cached run even when the version string stays the
 same, as it does in an editable install.
 
 Files live in one folder (default ``.cache/runs``) as ``<name>-<key16>.h5``,
-written atomically by :func:`granchan.runfile.write_run`; a file is used only
+written atomically by :func:`granchan.io.runfile.write_run`; a file is used only
 if its recorded config text and version match the config's, so a key
 collision or a stale file is simulated afresh rather than trusted.
 
@@ -35,33 +35,18 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from granchan import __version__
-from granchan.config import Config, load_config
+from granchan.model.config import Config, load_config
+from granchan.batch.code_files import PACKAGE, simulation_code
 from granchan.errors import InputError, SimulationError
-from granchan.runfile import Run, read_run, write_run
+from granchan.io.runfile import Run, read_run, write_run
 
 DEFAULT_CACHE_DIR = Path(".cache/runs")
 KEY_LENGTH = 16  # hex digits of the key in a file name (64 bits)
 
-# Modules that only read runs (never change a run's numbers) are left out of
-# the code digest; everything else at the top of the package and in
-# kernels/ is in it (config, geometry, contact, materials, precompress,
-# simulate, runfile, ...), so a module added to the solver is covered.
-DOWNSTREAM = ("cache.py", "report.py", "animate.py", "measured.py", "fit.py", "synth.py",
-              "objective.py", "export.py")
-
-
-def simulation_code() -> list[Path]:
-    """The source files a run's numbers depend on: granchan/*.py and granchan/kernels/*.py
-    except :data:`DOWNSTREAM` (the Makefile's SIM_CODE lists the same files)."""
-    package = Path(__file__).resolve().parent
-    files = [f for f in package.glob("*.py") if f.name not in DOWNSTREAM]
-    return sorted(files + list((package / "kernels").glob("*.py")))
-
-
 @lru_cache(maxsize=1)
 def code_digest() -> str:
     """sha256 hex of the simulation code (:func:`simulation_code`), names and contents."""
-    package = Path(__file__).resolve().parent
+    package = PACKAGE
     digest = hashlib.sha256()
     for file in simulation_code():
         digest.update(file.relative_to(package).as_posix().encode())

@@ -8,7 +8,7 @@ once:
     problem = FitProblem(config, read_measured(path), target="peaks")
     result = fit(problem, [parse_parameter("contact.axial_damping=3e-3:0:0.1", config)])
 
-Residuals: :mod:`granchan.objective` (``target="peaks"``, the paper's: trial-
+Residuals: :mod:`granchan.fitting.objective` (``target="peaks"``, the paper's: trial-
 mean peak force per sensor, weighted by its standard error; ``"waveform"``:
 the traces around the peaks).
 
@@ -48,13 +48,13 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from granchan.analysis import find_peaks
-from granchan.config import SCHEMA, Config
+from granchan.model.config import SCHEMA, Config
 from granchan.errors import ConfigError, InputError, SimulationError
-from granchan.geometry import build_packing
-from granchan.measured import Measured
-from granchan.objective import DEFAULT_WINDOW, Outcome, PeakTarget, WaveformTarget
+from granchan.model.geometry import build_packing
+from granchan.io.measured import Measured
+from granchan.fitting.objective import DEFAULT_WINDOW, Outcome, PeakTarget, WaveformTarget
 from granchan.simulate import simulate
-from granchan.synth import write_text_atomic
+from granchan.io.atomic import write_text
 
 DIFF_STEP = 1e-3  # relative forward-difference step
 TARGETS = ("peaks", "waveform")
@@ -194,7 +194,7 @@ class SimulationPool:
     kernels: no start-up cost), but spawned when a config runs Numba threads
     (``solver.threads > 1``): a process whose thread pool is running is not
     safe to fork. With ``scheduler`` (a Dask scheduler address or Client) the
-    batches go to that cluster through granchan.executor's DaskExecutor, the
+    batches go to that cluster through granchan.batch.executor's DaskExecutor, the
     executor layer sweeps use.
     """
 
@@ -220,7 +220,7 @@ class SimulationPool:
         return [_outcome(raw) for raw in self._executor.map(_simulate_sensors, configs)]
 
     def _on_cluster(self, configs: list[Config]) -> list[Outcome]:
-        from granchan.executor import DaskExecutor
+        from granchan.batch.executor import DaskExecutor
 
         if self._cluster is None:
             self._cluster = DaskExecutor(self.scheduler)
@@ -530,4 +530,4 @@ def write_fitted_config(path, result: FitResult) -> None:
              f"(target {result.target.name}, chi2_red = {result.reduced_chi_square:.4g})"]
     for p, v, s in zip(result.parameters, result.values, result.stderr):
         lines.append(f"# {p.key} = {v:.6g} +- {s:.3g}")
-    write_text_atomic(path, "\n".join(lines) + "\n" + result.config.toml)
+    write_text(path, "\n".join(lines) + "\n" + result.config.toml)

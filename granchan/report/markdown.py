@@ -1,6 +1,6 @@
 """The reproduction report as markdown: tables, notes and the conclusion.
 
-:mod:`granchan.report` measures; this module writes what it measured. The
+:mod:`granchan.report.study` measures; this module writes what it measured. The
 conclusion's statements are built from the numbers (which setting moves
 which number, and by how much), so the text says what the tables show and
 no more. Changes smaller than a tenth of the paper's stated precision
@@ -13,8 +13,8 @@ import math
 from typing import Mapping, Sequence
 
 from granchan import __version__
-from granchan.cache import code_digest
-from granchan.report import (ENERGY_KEYS, EXPONENT_KEYS, NEGLIGIBLE, NUMBERS, PAPER_NUMBERS,
+from granchan.batch.cache import code_digest
+from granchan.report.study import (ENERGY_KEYS, EXPONENT_KEYS, NEGLIGIBLE, NUMBERS, PAPER_NUMBERS,
                              SHARE_TIME, STUDY_SAMPLING, Headline, Study, setting_name, verdict)
 
 

@@ -47,8 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granchan.config import Config
-from granchan.contact import normal_compliance, shear_compliance
+from granchan.model.config import Config
+from granchan.model.contact import normal_compliance, shear_compliance
 from granchan.errors import ConfigError
 
 
@@ -62,10 +62,10 @@ class Packing:
     pointing into the domain]; wall_normal_compliance = (1-nu^2)/E and
     wall_shear_compliance = (2-nu)/G: (W,) [1/Pa], 0 for rigid walls;
     sensors: (S,) particle indices; material_index: (N,) index into
-    material_names (granchan.materials); wall_passes_striker: (W,) bool, True
+    material_names (granchan.model.materials); wall_passes_striker: (W,) bool, True
     for a wall the striker does not touch (the precompression stop);
     static_load: [N] the static load the packing was relaxed under
-    (granchan.precompress), 0 for a barely-touching packing.
+    (granchan.model.precompress), 0 for a barely-touching packing.
     """
 
     position: np.ndarray
@@ -165,7 +165,7 @@ def chain_radii_and_gaps(config: Config) -> tuple[np.ndarray, np.ndarray]:
     that. Gaps between beads k and k+1 are U(0, ``max_gap``). Random numbers
     come from ``numpy.random.default_rng(geometry.seed)``: radii first, then gaps.
     """
-    from granchan.materials import bead_materials, resolve_materials
+    from granchan.model.materials import bead_materials, resolve_materials
 
     geometry = config.geometry
     beads = geometry.beads
@@ -246,7 +246,7 @@ def _hex_packing(config: Config):
 
 def _hex_pattern(config: Config):
     """A hex channel of columns p, q, p, q, ... beads (module docstring)."""
-    from granchan.config import hex_pattern_columns
+    from granchan.model.config import hex_pattern_columns
 
     r = config.material.radius
     p, q = hex_pattern_columns(config.geometry.pattern)
@@ -319,7 +319,7 @@ def _assign_materials(config: Config, position, velocity, radius, mass, walls):
     material_index, material_names. With the defaults it returns the builder's
     arrays unchanged (the paper's packings bit for bit).
     """
-    from granchan.materials import DEFAULT, bead_materials, check_name, resolve_materials
+    from granchan.model.materials import DEFAULT, bead_materials, check_name, resolve_materials
 
     source = config.source
     materials = resolve_materials(config.resolved["material"], config.resolved["materials"],

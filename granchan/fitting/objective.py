@@ -2,7 +2,7 @@
 
 A target is built once from the measured data and turns each simulation's
 :class:`Outcome` into the residual vector r (M,) that
-:mod:`granchan.fit` hands to least squares; chi-square = sum r^2.
+:mod:`granchan.fitting.fit` hands to least squares; chi-square = sum r^2.
 
 Residuals (M of them, for the K sensors in the file):
 
@@ -35,7 +35,7 @@ Residuals (M of them, for the K sensors in the file):
   sigma(t) = sqrt(sem(t)^2 + (WAVEFORM_SIGMA_FLOOR peak_k)^2). Samples along a
   trace are correlated (a gain error moves the whole pulse), so its
   covariance is the cluster-robust one, each sensor a cluster
-  (:func:`granchan.fit.covariance`).
+  (:func:`granchan.fitting.fit.covariance`).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granchan.errors import ConfigError, InputError
-from granchan.measured import Measured, first_peak_shifts
+from granchan.io.measured import Measured, first_peak_shifts
 
 PEAK_SIGMA_FLOOR = 1e-3      # sigma_k >= 0.1% of the mean peak
 WAVEFORM_SIGMA_FLOOR = 1e-2  # waveform noise floor: 1% of the sensor's peak

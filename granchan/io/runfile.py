@@ -11,8 +11,8 @@ Schema (version 1; docs/runfile.md has the full table):
                             disorder_seed (when radii or gaps are drawn at random)
     /particles/{radius, mass, inertia, youngs_modulus, poisson_ratio} (N,)
     /particles/initial_position (N, 2)
-    /particles/material_index (N,)  attr material_names (granchan.materials)
-    /walls/passes_striker (W,) 1 for the precompression stop (granchan.precompress)
+    /particles/material_index (N,)  attr material_names (granchan.model.materials)
+    /walls/passes_striker (W,) 1 for the precompression stop (granchan.model.precompress)
     /walls/{point, normal} (W, 2)
     /time (T,)
     /state/{position (T, N, 2), velocity (T, N, 2), angle (T, N), omega (T, N)}
@@ -38,10 +38,11 @@ import numba
 import numpy as np
 
 from granchan import __version__
-from granchan.config import Config
-from granchan.contact import restitution_from_damping
+from granchan.model.config import Config
+from granchan.model.contact import restitution_from_damping
 from granchan.errors import InputError
 from granchan.kernels.dem import ENERGY_TERMS
+from granchan.io.atomic import atomic_path
 
 SCHEMA_VERSION = 1
 REQUIRED = ("particles/radius", "particles/mass", "time", "state/position", "sensors/time",
@@ -59,9 +60,8 @@ def write_run(path: str | Path, config: Config, result, extra_attrs: dict | None
     """Write a RunResult to ``path`` (atomically); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     packing = result.packing
-    try:
+    with atomic_path(path) as tmp:
         with h5py.File(tmp, "w", track_order=True) as f:
             attrs = {
                 "schema_version": SCHEMA_VERSION,
@@ -122,12 +122,8 @@ def write_run(path: str | Path, config: Config, result, extra_attrs: dict | None
                 put(f"energy/{term}", result.energy[term], "J")
             f["energy"].attrs["initial_energy"] = result.initial_energy
             f["energy"].attrs["closure_error"] = result.closure_error
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     if config.resolved.get("output", {}).get("xdmf", True):
-        from granchan.export import write_xdmf  # export reads run files: import it late
+        from granchan.io.export import write_xdmf  # export reads run files: import it late
         write_xdmf(path)  # RUN.xdmf beside RUN.h5, for ParaView (docs/geometries.md)
     return path
 

@@ -34,11 +34,11 @@ import math
 
 import numpy as np
 
-from granchan.config import Config
-from granchan.contact import HERTZ, normal_compliance, shear_compliance, pair_coefficients, \
+from granchan.model.config import Config
+from granchan.model.contact import HERTZ, normal_compliance, shear_compliance, pair_coefficients, \
     wall_coefficients
 from granchan.errors import ConfigError, SimulationError
-from granchan.geometry import Packing, place_striker
+from granchan.model.geometry import Packing, place_striker
 from granchan.kernels.neighbors import build_pairs
 
 TOLERANCE = 1e-9   # residual force on any bead, as a fraction of the load

@@ -2,7 +2,7 @@
 
 A config describes one experiment. Every key has the paper's value as its
 default (Yang & Sutton 2015, chrome steel E52100), so an almost empty file is
-the paper's 1-2-1 set-up. The schema (granchan.schema) is the single list of
+the paper's 1-2-1 set-up. The schema (granchan.model.schema) is the single list of
 keys: a key not in it is an error, never silently ignored.
 
     load_config(path, overrides)  ->  Config  (frozen; every section resolved)
@@ -22,7 +22,7 @@ from typing import Any, Mapping, Sequence
 import tomli_w
 
 from granchan.errors import ConfigError
-from granchan.schema import (  # noqa: F401  (re-exported: the schema is part of the config API)
+from granchan.model.schema import (  # noqa: F401  (re-exported: the schema is part of the config API)
     DEFAULT_BEAD_MASS, GEOMETRY_KINDS, MATERIAL_FIELDS, SCHEMA, Key, _check, _show,
     hex_packing_beads, hex_pattern_columns,
 )
@@ -230,7 +230,7 @@ def _material_array(raw: dict, source: str) -> None:
 
     The table named "default", or else the first, becomes the default bead
     material ``[material]``; every other one becomes ``[materials.NAME]``
-    (granchan.materials), and the first is also known by its own name.
+    (granchan.model.materials), and the first is also known by its own name.
     """
     named: dict[str, dict] = {}
     for index, table in enumerate(raw["material"]):
@@ -349,7 +349,7 @@ def _check_relations(resolved: dict, raw: dict, source: str) -> None:
         if "axial_damping" in raw.get("contact", {}):
             raise ConfigError(f"{source}: contact.restitution: give restitution or "
                               "axial_damping, not both")
-        from granchan.contact import damping_from_restitution  # contact laws live there
+        from granchan.model.contact import damping_from_restitution  # contact laws live there
         contact["axial_damping"] = damping_from_restitution(
             contact["restitution"], contact["damping_mass"])
     sensors = resolved["sensors"]["beads"]
@@ -412,7 +412,7 @@ CHAIN_ONLY = ("bead_radii", "taper", "radius_spread", "max_gap")
 
 def _check_beyond_paper(resolved: dict, raw: dict, source: str) -> None:
     """Named materials, per-bead patterns, disorder, striker and precompression keys."""
-    from granchan.materials import bead_materials, check_name, resolve_materials
+    from granchan.model.materials import bead_materials, check_name, resolve_materials
 
     geometry, striker = resolved["geometry"], resolved["striker"]
     kind = geometry["kind"]

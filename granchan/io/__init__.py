@@ -1,0 +1,8 @@
+"""Files in and out: the HDF5 run file, its exports, measured sensor CSVs.
+
+- :mod:`~granchan.io.atomic`: the one atomic-write helper every writer uses;
+- :mod:`~granchan.io.runfile`: :class:`~granchan.io.runfile.Run`, the one run
+  type, and the HDF5 run file (write, read, version);
+- :mod:`~granchan.io.export`: XDMF, VTK, CSV and LAMMPS-dump exports of a run file;
+- :mod:`~granchan.io.measured`: the measured-data CSV formats ``granchan fit`` reads.
+"""
