@@ -1,4 +1,4 @@
-"""The time loop around the kernels: config -> packing -> RK4 -> a RunResult.
+"""The time loop around the kernels: config -> packing -> RK4 -> a :class:`~granchan.io.runfile.Run`.
 
 :func:`simulate` is what ``granchan run`` calls, and what notebooks, sweeps
 and fits call too. Order of one run (see also ``kernels.dem.integrate``):
@@ -25,12 +25,12 @@ for bit); with 1 thread and RK4 the loop is ``dem.integrate`` itself.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numba
 import numpy as np
 
+from granchan.io.runfile import Run
 from granchan.model.config import Config
 from granchan.model.contact import pair_coefficients, wall_coefficients
 from granchan.model.geometry import Packing, build_packing
@@ -49,49 +49,6 @@ STATUS_TEXT = {
     dem.OVERLAP: "an overlap exceeded {limit:.0%} of a bead radius",
     dem.LEDGER: "the energy ledger drifted by more than {tol:.0%} of the initial energy",
 }
-
-
-@dataclass
-class RunResult:
-    """Everything a run computed. Shapes: T saved states, Ts samples, S sensors."""
-
-    packing: Packing
-    dt: float
-    duration: float
-    steps: int
-    time: np.ndarray                  # (T,) [s]
-    position: np.ndarray              # (T, N, 2) [m]
-    velocity: np.ndarray              # (T, N, 2) [m/s]
-    angle: np.ndarray                 # (T, N) [rad]
-    omega: np.ndarray                 # (T, N) [rad/s]
-    sensor_time: np.ndarray           # (Ts,) [s]
-    sensor_force: np.ndarray          # (Ts, S) [N]
-    energy: dict[str, np.ndarray]     # each (Ts,) [J]
-    initial_energy: float             # [J]
-    status: str = "complete"          # or "unstable"
-    message: str = ""
-    max_overlap_ratio: float = 0.0
-    rebuilds: int = 0
-    extras: dict = field(default_factory=dict)
-
-    @property
-    def complete(self) -> bool:
-        return self.status == "complete"
-
-    @property
-    def ledger_total(self) -> np.ndarray:
-        e = self.energy
-        return (e["translational_kinetic"] + e["rotational_kinetic"] + e["normal_elastic"]
-                + e["tangential_elastic"] + e["normal_damping_loss"]
-                + e["tangential_damping_loss"] + e["friction_loss"] - e["stiffness_work"])
-
-    @property
-    def closure_error(self) -> float:
-        """max |ledger total - E0| / E0 over the run."""
-        if self.initial_energy <= 0.0 or len(self.sensor_time) == 0:
-            return 0.0
-        return float(np.max(np.abs(self.ledger_total - self.initial_energy))
-                     / self.initial_energy)
 
 
 class _Contacts:
@@ -186,7 +143,7 @@ class _Stepper:
 
 
 def simulate(config: Config, packing: Packing | None = None,
-             progress: Callable[[int, int], None] | None = None) -> RunResult:
+             progress: Callable[[int, int], None] | None = None) -> Run:
     """Run the experiment a config describes; never raises for an unstable run.
 
     progress(step, total_steps) is called after each chunk.
@@ -263,8 +220,8 @@ def simulate(config: Config, packing: Packing | None = None,
         # state output: keep the rows of the steps before it
         kept_samples = step // sensor_every
         kept_states = -(-step // output_every)
-    return RunResult(
-        packing=packing, dt=dt, duration=total_steps * dt, steps=step,
+    return Run(
+        config=config, packing=packing, dt=dt, duration=total_steps * dt, steps=step,
         time=np.arange(kept_states) * output_every * dt,
         position=state_pos[:kept_states], velocity=state_vel[:kept_states],
         angle=state_ang[:kept_states], omega=state_om[:kept_states],

@@ -119,8 +119,9 @@ def _synthetic_run(speed, times=None):
     arrival = 2e-5 + x / speed
     height = 300.0 * 0.97 ** np.arange(6)
     force = height * np.exp(-0.5 * ((time[:, None] - arrival) / 4e-6) ** 2)
+    packing = SimpleNamespace(sensors=sensors, position=initial)
     return SimpleNamespace(path="synthetic.h5", sensor_time=time, sensor_force=force,
-                           sensor_particle=sensors, initial_position=initial), arrival, height
+                           packing=packing), arrival, height
 
 
 def test_wave_table_on_a_synthetic_travelling_pulse():
@@ -140,9 +141,9 @@ def test_wave_table_on_a_synthetic_travelling_pulse():
 
 
 def test_wave_table_of_a_run_without_sensors_is_an_input_error():
+    packing = SimpleNamespace(sensors=np.zeros(0, int), position=np.zeros((2, 2)))
     run = SimpleNamespace(path="empty.h5", sensor_time=np.arange(5.0),
-                          sensor_force=np.zeros((5, 0)), sensor_particle=np.zeros(0, int),
-                          initial_position=np.zeros((2, 2)))
+                          sensor_force=np.zeros((5, 0)), packing=packing)
     with pytest.raises(InputError, match="empty.h5: the run has no sensors"):
         wave_table(run)
 

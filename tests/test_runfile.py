@@ -1,5 +1,7 @@
 """Run files: schema, self-description, reproducibility, atomic writes, unstable runs."""
 
+import dataclasses
+
 import h5py
 import numpy as np
 import pytest
@@ -134,3 +136,61 @@ def test_run_file_missing_a_group_names_it(write_config, tmp_path):
         del f["sensors/force"]
     with pytest.raises(InputError, match="missing /sensors/force"):
         read_run(out)
+
+
+# --------------------------------------------------------------------------
+# One run type: what simulate returns and what read_run reads back
+# --------------------------------------------------------------------------
+BRASS_STEEL = """
+[materials.brass]
+youngs_modulus = 110e9
+poisson_ratio = 0.34
+density = 8500.0
+[geometry]
+kind = "chain"
+beads = 12
+bead_materials = ["brass", "default"]
+[contact]
+tangential = false
+axial_damping = 0.0
+[solver]
+dt = 1e-7
+duration = 1.5e-4
+output_every = 5
+"""
+
+
+def test_simulate_and_read_run_give_the_same_class_and_packing(tmp_path):
+    from granchan.io.runfile import Run
+    from granchan.simulate import simulate
+
+    result = simulate(load_config(text=BRASS_STEEL))
+    back = read_run(result.save(tmp_path / "bs.h5"))
+    assert type(result) is Run and type(back) is Run
+    for name in ("position", "velocity", "omega", "radius", "mass", "inertia", "youngs_modulus",
+                 "poisson_ratio", "wall_point", "wall_normal", "wall_normal_compliance",
+                 "wall_shear_compliance", "sensors", "material_index"):
+        np.testing.assert_array_equal(getattr(back.packing, name), getattr(result.packing, name),
+                                      err_msg=name)
+    assert back.packing.material_names == result.packing.material_names
+    assert back.config.toml == result.config.toml and back.closure_error == result.closure_error
+    assert back.steps == result.steps and back.complete
+
+
+def test_contact_peaks_of_a_two_material_run_agree_between_file_and_memory(tmp_path):
+    """Brass and steel alternate: every bead-bead force uses both beads' own E and nu."""
+    from granchan.analysis import contact_peaks
+    from granchan.simulate import simulate
+
+    result = simulate(load_config(text=BRASS_STEEL))
+    youngs = result.packing.youngs_modulus
+    assert set(np.unique(youngs)) == {110e9, 210e9}
+    memory = contact_peaks(result)
+    file = contact_peaks(read_run(result.save(tmp_path / "bs.h5")))
+    np.testing.assert_array_equal(file.pair, memory.pair)
+    np.testing.assert_allclose(file.peak_force, memory.peak_force, rtol=0, atol=1e-9)
+    # one material for all (the old reading of a run file) is far off: the check has teeth
+    steel = dataclasses.replace(result.packing, youngs_modulus=np.full_like(youngs, 210e9),
+                                poisson_ratio=np.full_like(youngs, 0.27))
+    one_material = contact_peaks(dataclasses.replace(result, packing=steel))
+    assert np.max(np.abs(one_material.peak_force - memory.peak_force)) > 1.0

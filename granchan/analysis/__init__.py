@@ -1,9 +1,8 @@
 """Measurements taken from a run: peaks, wave speeds, power laws, energy shares.
 
 Everything here is numpy on the arrays a run holds; it takes a
-:class:`granchan.io.runfile.Run` (``read_run``) or a
-:class:`granchan.simulate.RunResult` alike and never reaches back into the
-solver. SI units throughout.
+:class:`granchan.io.runfile.Run` (from ``simulate`` or ``read_run``: the same
+class) and never reaches back into the solver. SI units throughout.
 
 - :mod:`~granchan.analysis.waves`: sub-sample force peaks at the sensors,
   wave speeds between them, :class:`WaveTable`, Nesterenko's speed;

@@ -1,9 +1,8 @@
-"""Read what analysis needs from a run file (``Run``) or a fresh ``RunResult`` alike.
+"""What analysis reads from a :class:`~granchan.io.runfile.Run`, with one-line errors.
 
-A :class:`granchan.io.runfile.Run` carries ``sensor_particle`` and
-``initial_position``; a :class:`granchan.simulate.RunResult` carries its
-:class:`granchan.model.geometry.Packing`. Both have ``sensor_time``,
-``sensor_force``, ``energy``, ``initial_energy`` and the saved states.
+A run in memory (``simulate``) and a run read back (``read_run``) are the
+same class, so these are plain accessors; they exist to name the run in
+messages and to refuse, in one line, a run that lacks what is asked for.
 """
 
 from __future__ import annotations
@@ -15,49 +14,21 @@ from granchan.errors import InputError
 
 def describe(run) -> str:
     """A name for messages: the run file's path, or "run" for an in-memory result."""
-    path = getattr(run, "path", None)
-    return str(path) if path is not None else "run"
-
-
-def initial_positions(run) -> np.ndarray:
-    """(N, 2) [m] every particle's position at t = 0."""
-    packing = getattr(run, "packing", None)
-    if packing is not None:
-        return np.asarray(packing.position, dtype=float)
-    return np.asarray(run.initial_position, dtype=float)
+    return str(run.path) if run.path is not None else "run"
 
 
 def sensor_data(run):
     """(time (Ts,) [s], force (Ts, S) [N], sensor particle indices (S,), positions (S, 2) [m])."""
-    packing = getattr(run, "packing", None)
-    sensors = packing.sensors if packing is not None else run.sensor_particle
-    sensors = np.asarray(sensors, dtype=np.int64).reshape(-1)
+    sensors = np.asarray(run.packing.sensors, dtype=np.int64).reshape(-1)
     time = np.asarray(run.sensor_time, dtype=float)
     force = np.asarray(run.sensor_force, dtype=float).reshape(len(time), len(sensors))
-    return time, force, sensors, initial_positions(run)[sensors]
+    return time, force, sensors, np.asarray(run.packing.position, dtype=float)[sensors]
 
 
 def elastic_constants(run) -> tuple[np.ndarray, np.ndarray]:
-    """(youngs_modulus (N,) [Pa], poisson_ratio (N,)) of every particle."""
-    packing = getattr(run, "packing", None)
-    if packing is not None:
-        return (np.asarray(packing.youngs_modulus, dtype=float),
-                np.asarray(packing.poisson_ratio, dtype=float))
-    # A run file records the resolved config; every particle is of its material.
-    from granchan.model.config import load_config
-    from granchan.errors import ConfigError
-
-    try:
-        material = load_config(text=run.config_text, name=describe(run)).material
-    except ConfigError as exc:
-        raise InputError(f"{describe(run)}: its recorded config does not load: {exc}") from None
-    n = len(run.radius)
-    return np.full(n, material.youngs_modulus), np.full(n, material.poisson_ratio)
-
-
-def radii(run) -> np.ndarray:
-    packing = getattr(run, "packing", None)
-    return np.asarray(packing.radius if packing is not None else run.radius, dtype=float)
+    """(youngs_modulus (N,) [Pa], poisson_ratio (N,)) of every particle, as the run used them."""
+    return (np.asarray(run.packing.youngs_modulus, dtype=float),
+            np.asarray(run.packing.poisson_ratio, dtype=float))
 
 
 def states(run) -> tuple[np.ndarray, np.ndarray]:

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granchan.analysis._source import describe, elastic_constants, radii, states
+from granchan.analysis._source import describe, elastic_constants, states
 from granchan.analysis.waves import find_peaks
-from granchan.model.contact import normal_compliance
+from granchan.model.contact import hertz_coefficient, normal_compliance
 from granchan.errors import InputError
 
 __all__ = ["ContactPeaks", "contact_peaks"]
@@ -50,12 +50,12 @@ class ContactPeaks:
 def contact_peaks(run) -> ContactPeaks:
     """Peak Hertz force F = A d_n^1.5 of every bead-bead contact that closes in the run.
 
-    run: a Run read with states (the default of ``read_run``) or a RunResult.
+    run: a Run with its states (read_run reads them by default).
     A contact is any pair of particles that overlaps in at least one saved
     state. Raises InputError if the run has no saved states.
     """
     time, position = states(run)
-    radius = radii(run)
+    radius = np.asarray(run.packing.radius, dtype=float)
     youngs, poisson = elastic_constants(run)
     n = position.shape[1]
     pairs, forces = [], []
@@ -68,7 +68,7 @@ def contact_peaks(run) -> ContactPeaks:
         if len(touching) == 0:
             continue
         r_eff = radius[i] * radius[j[touching]] / (radius[i] + radius[j[touching]])
-        hertz = 4.0 / 3.0 * np.sqrt(r_eff) / (compliance[i] + compliance[j[touching]])
+        hertz = hertz_coefficient(r_eff, compliance[i] + compliance[j[touching]])
         forces.append(hertz * overlap[:, touching] ** 1.5)
         pairs.append(np.column_stack([np.full(len(touching), i), j[touching]]))
     if not pairs:

@@ -74,7 +74,7 @@ def energy_series(run) -> dict[str, np.ndarray]:
     "total" = KE + KE_rot + PE + E_s + D_n + D_t + D_c - W_K (the ledger),
     "closure_error" = (total - E0) / E0 [-].
 
-    run: a Run or a RunResult. Raises InputError if E0 is missing.
+    run: a Run. Raises InputError if E0 is missing.
     """
     e0 = initial_energy(run)
     terms = {name: np.asarray(run.energy[name], dtype=float) for name in LEDGER_TERMS}
@@ -147,7 +147,7 @@ def compare_energy(runs: Sequence, labels: Sequence[str] | None = None, at: floa
                    relative_to: str = "previous") -> EnergyComparison:
     """Compare the energy of runs that differ in model switches, at time ``at`` [s].
 
-    runs: Runs or RunResults, in order (e.g. the paper's four variants:
+    runs: Runs, in order (e.g. the paper's four variants:
     axial only, + rotational, + axial damping, + rotational damping).
     labels: a name per run (default: each run's path, or "run 1", ...).
     relative_to: "previous" compares each run with the one before it (a

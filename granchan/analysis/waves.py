@@ -179,8 +179,7 @@ class WaveTable:
 def wave_table(run, *, window: tuple[float, float] | None = None) -> WaveTable:
     """Peak force, peak time and wave speed at every sensor of a run.
 
-    run: a :class:`granchan.io.runfile.Run` (from ``read_run``) or a
-    :class:`granchan.simulate.RunResult`. window: optional (t_start, t_end)
+    run: a :class:`granchan.io.runfile.Run` (from ``simulate`` or ``read_run``). window: optional (t_start, t_end)
     [s] to search for peaks in (default: the whole run).
     Raises InputError naming the run if it has no sensors or no samples.
     """

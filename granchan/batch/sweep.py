@@ -203,9 +203,9 @@ class PointTask:
 
 
 def summarize(run) -> dict:
-    """Summary numbers of a RunResult or a read-back Run (SUMMARY_COLUMNS)."""
+    """Summary numbers of a :class:`~granchan.io.runfile.Run` (SUMMARY_COLUMNS)."""
     force = np.asarray(run.sensor_force)
-    sensors = np.asarray(run.packing.sensors if hasattr(run, "packing") else run.sensor_particle)
+    sensors = np.asarray(run.packing.sensors)
     summary: dict[str, Any] = {k: None for k in SUMMARY_COLUMNS}
     if force.size and len(sensors):
         summary.update(peak_force_first=float(force[:, 0].max()),
@@ -215,11 +215,8 @@ def summarize(run) -> dict:
     if e0 > 0 and len(run.energy[ENERGY_TERMS[0]]):
         for term in ENERGY_TERMS:
             summary[f"share_{term}"] = float(run.energy[term][-1] / e0)
-        total = sum(np.asarray(run.energy[t]) * (-1.0 if t == "stiffness_work" else 1.0)
-                    for t in ENERGY_TERMS)
-        summary["closure_error"] = float(np.max(np.abs(total - e0)) / e0)
-    steps = getattr(run, "steps", None)
-    summary["steps"] = int(steps if steps is not None else run.attrs.get("steps", 0))
+        summary["closure_error"] = run.closure_error
+    summary["steps"] = int(run.steps)
     return summary
 
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import h5py
 import numpy as np
 from matplotlib import animation, colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -29,9 +28,8 @@ from matplotlib.colors import PowerNorm
 from matplotlib.figure import Figure
 from scipy.spatial import cKDTree
 
-from granchan.model.config import load_config
 from granchan.model.contact import hertz_coefficient, normal_compliance
-from granchan.errors import ConfigError, InputError
+from granchan.errors import InputError
 from granchan.io.runfile import Run
 
 COLOR_BY = ("force", "speed")
@@ -70,8 +68,7 @@ def bead_forces(run: Run, frames: np.ndarray | None = None) -> np.ndarray:
         touching = overlap > 0.0
         i, j, overlap = i[touching], j[touching], overlap[touching]
         r_eff = radius[i] * radius[j] / (radius[i] + radius[j])
-        hertz = np.array([hertz_coefficient(r, c) for r, c in
-                          zip(r_eff, compliance[i] + compliance[j])])
+        hertz = hertz_coefficient(r_eff, compliance[i] + compliance[j])
         pair_force = hertz * overlap**1.5
         np.maximum.at(force[row], i, pair_force)
         np.maximum.at(force[row], j, pair_force)
@@ -86,25 +83,8 @@ def _states(run: Run) -> np.ndarray:
 
 
 def _compliance(run: Run) -> np.ndarray:
-    """(N,) (1 - nu^2)/E [1/Pa] of every particle, from the run's recorded material."""
-    try:
-        material = load_config(text=run.config_text, name=str(run.path)).material
-    except ConfigError as exc:
-        raise InputError(f"{run.path}: its recorded config does not load: {exc}") from None
-    value = normal_compliance(material.youngs_modulus, material.poisson_ratio)
-    return np.full(len(run.radius), value)
-
-
-def _walls(run: Run) -> tuple[np.ndarray, np.ndarray]:
-    """(W, 2) points and (W, 2) normals of the run's walls (none if the file has no /walls)."""
-    try:
-        with h5py.File(run.path, "r") as f:
-            if "walls/point" not in f:
-                return np.zeros((0, 2)), np.zeros((0, 2))
-            return (np.asarray(f["walls/point"][()], float).reshape(-1, 2),
-                    np.asarray(f["walls/normal"][()], float).reshape(-1, 2))
-    except OSError:
-        return np.zeros((0, 2)), np.zeros((0, 2))
+    """(N,) (1 - nu^2)/E [1/Pa] of every particle, from its own material."""
+    return normal_compliance(run.packing.youngs_modulus, run.packing.poisson_ratio)
 
 
 def _writer(output: Path, fps: int) -> tuple[animation.AbstractMovieWriter, Path, str, bool]:
@@ -153,7 +133,7 @@ def animate(run: Run, output: str | Path, *, color_by: str = "force", fps: int =
     ax.set_aspect("equal")
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
-    for point, normal in zip(*_walls(run)):
+    for point, normal in zip(run.packing.wall_point, run.packing.wall_normal):
         ax.plot(*_wall_segment(point, normal, lo, hi), color="0.45", linewidth=3,
                 solid_capstyle="butt")
     # A square-root colour scale: the wave stays visible as it attenuates.

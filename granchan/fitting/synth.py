@@ -52,7 +52,7 @@ def synthesize(config: Config, *, trials: int = 5, noise: float = 0.03,
 
     calibration: [N/V] write ``voltage_V`` (force / calibration) instead of force.
     overrides: the ``--set`` items applied to the config, recorded in the header.
-    result: a RunResult of ``config`` to reuse instead of simulating.
+    result: a Run of ``config`` to reuse instead of simulating.
     seed None draws one from the OS and records it, so the file can be remade.
     """
     if trials < 1:

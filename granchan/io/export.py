@@ -24,16 +24,14 @@ the RK4 step number).
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
-from xml.etree import ElementTree as ET
 
-import h5py
 import numpy as np
 
 from granchan.errors import ConfigError, InputError
-from granchan.io.runfile import read_run
-from granchan.io.atomic import write_text
+from granchan.io.atomic import atomic_path, write_text
+from granchan.io.runfile import Run, read_run
+from granchan.io.xdmf import write_xdmf
 
 FORMATS = ("xdmf", "lammps-dump", "csv", "vtk")
 
@@ -56,7 +54,7 @@ def export_run(run_path: str | Path, fmt: str, output: str | Path | None = None,
         return [write_xdmf(run_path, output)]
     run = read_run(run_path)
     frames = range(0, len(run.time), every)
-    names, index = _materials(run_path, len(run.radius))
+    names, index = _materials(run)
     if fmt == "vtk":
         folder = Path(output) if output is not None else run_path.with_name(
             f"{run_path.stem}-vtk")
@@ -65,101 +63,18 @@ def export_run(run_path: str | Path, fmt: str, output: str | Path | None = None,
                 for k, t in enumerate(frames)]
     suffix = {"lammps-dump": ".dump", "csv": ".csv"}[fmt]
     path = Path(output) if output is not None else run_path.with_suffix(suffix)
-    path.parent.mkdir(parents=True, exist_ok=True)
     writer = _write_lammps if fmt == "lammps-dump" else _write_csv
-    with open(path, "w", encoding="utf-8", newline="\n") as out:
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as out:
         writer(out, run, frames, index, names)
     return [path]
 
 
-def _materials(run_path: Path, n: int) -> tuple[tuple, np.ndarray]:
-    """(material names, (N,) index) from the run file; all "default" for older files."""
-    with h5py.File(run_path, "r") as f:
-        if "particles/material_index" in f:
-            names = tuple(str(v) for v in f["particles"].attrs.get("material_names",
-                                                                   ["default"]))
-            return names, f["particles/material_index"][()]
-    return ("default",), np.zeros(n, np.int64)
-
-
-# --------------------------------------------------------------------------
-# XDMF
-# --------------------------------------------------------------------------
-def write_xdmf(run_path: str | Path, output: str | Path | None = None) -> Path:
-    """Write the XDMF sidecar of a run file (default ``RUN.xdmf`` beside it); returns its path.
-
-    It points into the run file by a path relative to the sidecar's folder,
-    so the two can be moved together. Written atomically (temporary name, rename).
-    """
-    run_path = Path(run_path)
-    path = Path(output) if output is not None else run_path.with_suffix(".xdmf")
-    try:
-        f = h5py.File(run_path, "r")
-    except OSError:
-        raise InputError(f"{run_path}: not an HDF5 file (expected a granchan run file)") from None
-    with f:
-        for name in ("time", "state/position", "state/velocity", "state/omega",
-                     "state/angle", "particles/radius", "particles/mass"):
-            if name not in f:
-                raise InputError(f"{run_path}: not a complete granchan run file: missing /{name}")
-        times = f["time"][()]
-        steps, n, _ = f["state/position"].shape
-        has_material = "particles/material_index" in f
-    href = os.path.relpath(run_path.resolve(), path.resolve().parent).replace(os.sep, "/")
-    root = ET.Element("Xdmf", Version="3.0")
-    domain = ET.SubElement(root, "Domain")
-    series = ET.SubElement(domain, "Grid", Name="particles", GridType="Collection",
-                           CollectionType="Temporal")
-    for t in range(steps):
-        grid = ET.SubElement(series, "Grid", Name=f"state_{t}", GridType="Uniform")
-        ET.SubElement(grid, "Time", Value=repr(float(times[t])))
-        ET.SubElement(grid, "Topology", TopologyType="Polyvertex", NumberOfElements=str(n),
-                      NodesPerElement="1")
-        geometry = ET.SubElement(grid, "Geometry", GeometryType="XY")
-        _slab(geometry, href, "/state/position", (steps, n, 2), (t, 0, 0), (1, n, 2), (n, 2))
-        _attribute(grid, "radius", href, "/particles/radius", (n,))
-        _attribute(grid, "mass", href, "/particles/mass", (n,))
-        if has_material:
-            _attribute(grid, "material", href, "/particles/material_index", (n,), "Int")
-        for k, axis in enumerate("xy"):
-            attr = _attribute_element(grid, f"velocity_{axis}")
-            _slab(attr, href, "/state/velocity", (steps, n, 2), (t, 0, k), (1, n, 1), (n,))
-        for name in ("omega", "angle"):
-            attr = _attribute_element(grid, name)
-            _slab(attr, href, f"/state/{name}", (steps, n), (t, 0), (1, n), (n,))
-    ET.indent(root)
-    return write_text(path, '<?xml version="1.0" ?>\n' + ET.tostring(root, encoding="unicode")
-                      + "\n")
-
-
-def _dims(shape) -> str:
-    return " ".join(str(int(s)) for s in shape)
-
-
-def _heavy(parent, href, dataset, shape, number_type="Float"):
-    item = ET.SubElement(parent, "DataItem", Dimensions=_dims(shape), NumberType=number_type,
-                         Precision="8", Format="HDF")
-    item.text = f"{href}:{dataset}"
-    return item
-
-
-def _slab(parent, href, dataset, shape, start, count, result):
-    """A HyperSlab DataItem: ``count`` values from ``start`` of an HDF5 dataset of ``shape``."""
-    slab = ET.SubElement(parent, "DataItem", ItemType="HyperSlab", Dimensions=_dims(result),
-                         Type="HyperSlab")
-    select = ET.SubElement(slab, "DataItem", Dimensions=f"3 {len(shape)}", NumberType="Int",
-                           Format="XML")
-    select.text = " ".join([_dims(start), _dims((1,) * len(shape)), _dims(count)])
-    _heavy(slab, href, dataset, shape)
-    return slab
-
-
-def _attribute_element(grid, name):
-    return ET.SubElement(grid, "Attribute", Name=name, AttributeType="Scalar", Center="Node")
-
-
-def _attribute(grid, name, href, dataset, shape, number_type="Float"):
-    _heavy(_attribute_element(grid, name), href, dataset, shape, number_type)
+def _materials(run: Run) -> tuple[tuple, np.ndarray]:
+    """(material names, (N,) index) of the run's particles; all "default" for older files."""
+    packing = run.packing
+    if packing.material_index is not None:
+        return tuple(packing.material_names), np.asarray(packing.material_index)
+    return ("default",), np.zeros(packing.size, np.int64)
 
 
 # --------------------------------------------------------------------------
@@ -213,5 +128,4 @@ def _write_vtk(path: Path, run, t: int, index) -> Path:
         lines += [f"{v:.17g}" if kind == "double" else str(int(v)) for v in values]
     lines.append("VECTORS velocity double")
     lines += [f"{vx:.17g} {vy:.17g} 0" for vx, vy in vel]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return path
+    return write_text(path, "\n".join(lines) + "\n")

@@ -10,17 +10,22 @@ Schema (version 1; docs/runfile.md has the full table):
                             numba_version, rebuilds, static_load [N],
                             disorder_seed (when radii or gaps are drawn at random)
     /particles/{radius, mass, inertia, youngs_modulus, poisson_ratio} (N,)
-    /particles/initial_position (N, 2)
+    /particles/initial_position (N, 2), /particles/initial_velocity (N, 2),
+    /particles/initial_omega (N,)
     /particles/material_index (N,)  attr material_names (granchan.model.materials)
     /walls/passes_striker (W,) 1 for the precompression stop (granchan.model.precompress)
-    /walls/{point, normal} (W, 2)
+    /walls/{point, normal} (W, 2), /walls/{normal_compliance, shear_compliance} (W,)
     /time (T,)
     /state/{position (T, N, 2), velocity (T, N, 2), angle (T, N), omega (T, N)}
     /sensors/time (Ts,), /sensors/particle (S,) 0-based, /sensors/bead (S,),
     /sensors/force (Ts, S) [N]
     /energy/<term> (Ts,) [J]   attrs: initial_energy, closure_error
 
-Particle 0 is the striker. Every dataset carries a ``units`` attribute. The
+Particle 0 is the striker. :class:`Run` is the one run type: what
+:func:`granchan.simulate.simulate` returns and what :func:`read_run` reads
+back are the same class, holding the arrays, the resolved config and the
+packing (per-particle materials, walls, sensors), so analysis, fits and
+figures never ask which one they got. Every dataset carries a ``units`` attribute. The
 file is written under a temporary name in the same folder and renamed when
 complete, so a file with the final name is never half-written. Datasets are
 written without timestamps, so the same config gives the same data.
@@ -30,7 +35,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import h5py
@@ -38,15 +43,115 @@ import numba
 import numpy as np
 
 from granchan import __version__
-from granchan.model.config import Config
-from granchan.model.contact import restitution_from_damping
-from granchan.errors import InputError
-from granchan.kernels.dem import ENERGY_TERMS
+from granchan.errors import ConfigError, InputError
 from granchan.io.atomic import atomic_path
+from granchan.io.xdmf import write_xdmf
+from granchan.kernels.dem import ENERGY_TERMS
+from granchan.model.config import Config, load_config
+from granchan.model.contact import restitution_from_damping
+from granchan.model.geometry import Packing, build_packing
 
 SCHEMA_VERSION = 1
 REQUIRED = ("particles/radius", "particles/mass", "time", "state/position", "sensors/time",
             "sensors/particle", "sensors/force") + tuple(f"energy/{t}" for t in ENERGY_TERMS)
+
+
+@dataclass
+class Run:
+    """One run: its config, its packing and everything it computed.
+
+    Shapes: N particles, T saved states, Ts sensor samples, S sensors.
+    ``packing`` is the initial state (positions, velocities, radii, masses,
+    per-particle E and nu, walls, sensors); ``path`` is the run file it was
+    read from (None for a run in memory); ``attrs`` the run file's root
+    attributes (computed from the config for a run in memory).
+    """
+
+    config: Config
+    packing: Packing
+    dt: float                         # [s]
+    duration: float                   # [s]
+    steps: int
+    time: np.ndarray                  # (T,) [s]
+    position: np.ndarray              # (T, N, 2) [m]
+    velocity: np.ndarray              # (T, N, 2) [m/s]
+    angle: np.ndarray                 # (T, N) [rad]
+    omega: np.ndarray                 # (T, N) [rad/s]
+    sensor_time: np.ndarray           # (Ts,) [s]
+    sensor_force: np.ndarray          # (Ts, S) [N]
+    energy: dict[str, np.ndarray]     # each (Ts,) [J]
+    initial_energy: float             # [J]
+    status: str = "complete"          # or "unstable"
+    message: str = ""
+    max_overlap_ratio: float = 0.0
+    rebuilds: int = 0
+    extras: dict = field(default_factory=dict)   # integrator, threads
+    path: Path | None = None
+    _attrs: dict | None = field(default=None, repr=False)
+
+    @property
+    def complete(self) -> bool:
+        return self.status == "complete"
+
+    @property
+    def attrs(self) -> dict:
+        """The run file's root attributes (module docstring)."""
+        if self._attrs is None:
+            self._attrs = root_attributes(self)
+        return self._attrs
+
+    @property
+    def config_text(self) -> str:
+        """The resolved config as TOML (what the run file records)."""
+        return self.config.toml
+
+    # the packing's per-particle arrays, as a run file names them
+    @property
+    def radius(self) -> np.ndarray:
+        return self.packing.radius
+
+    @property
+    def mass(self) -> np.ndarray:
+        return self.packing.mass
+
+    @property
+    def inertia(self) -> np.ndarray:
+        return self.packing.inertia
+
+    @property
+    def youngs_modulus(self) -> np.ndarray:
+        return self.packing.youngs_modulus
+
+    @property
+    def poisson_ratio(self) -> np.ndarray:
+        return self.packing.poisson_ratio
+
+    @property
+    def initial_position(self) -> np.ndarray:
+        return self.packing.position
+
+    @property
+    def sensor_particle(self) -> np.ndarray:
+        return self.packing.sensors
+
+    @property
+    def ledger_total(self) -> np.ndarray:
+        e = self.energy
+        return (e["translational_kinetic"] + e["rotational_kinetic"] + e["normal_elastic"]
+                + e["tangential_elastic"] + e["normal_damping_loss"]
+                + e["tangential_damping_loss"] + e["friction_loss"] - e["stiffness_work"])
+
+    @property
+    def closure_error(self) -> float:
+        """max |ledger total - E0| / E0 over the run."""
+        if self.initial_energy <= 0.0 or len(self.sensor_time) == 0:
+            return 0.0
+        return float(np.max(np.abs(self.ledger_total - self.initial_energy))
+                     / self.initial_energy)
+
+    def save(self, path: str | Path, extra_attrs: dict | None = None) -> Path:
+        """Write this run to a run file at ``path`` (atomically); returns the path."""
+        return write_run(path, self.config, self, extra_attrs)
 
 
 def _created() -> str:
@@ -56,76 +161,89 @@ def _created() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(seconds))
 
 
-def write_run(path: str | Path, config: Config, result, extra_attrs: dict | None = None) -> Path:
-    """Write a RunResult to ``path`` (atomically); returns the path."""
+def root_attributes(run: Run, config: Config | None = None) -> dict:
+    """The root attributes a run file of ``run`` carries (module docstring)."""
+    config = config if config is not None else run.config
+    attrs = {
+        "schema_version": SCHEMA_VERSION,
+        "granchan_version": __version__,
+        "config": config.toml,
+        "config_source": config.source,
+        "name": config.name,
+        "created": _created(),
+        "dt": run.dt,
+        "duration": run.duration,
+        "steps": run.steps,
+        "status": run.status,
+        "message": run.message,
+        "integrator": run.extras.get("integrator", config.solver.integrator),
+        "threads": run.extras.get("threads", 1),
+        "output_every": config.solver.output_every,
+        "sensor_every": config.solver.sensor_every,
+        "axial_damping": config.contact.axial_damping,
+        "restitution": restitution_from_damping(config.contact.axial_damping,
+                                                config.contact.damping_mass),
+        "numba_version": numba.__version__,
+        "rebuilds": run.rebuilds,
+        "max_overlap_ratio": run.max_overlap_ratio,
+    }
+    attrs.update(_beyond_paper_attrs(config, run.packing))
+    return attrs
+
+
+def write_run(path: str | Path, config: Config, result: Run,
+              extra_attrs: dict | None = None) -> Path:
+    """Write a run to ``path`` (atomically; then its XDMF sidecar); returns the path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    packing = result.packing
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w", track_order=True) as f:
-            attrs = {
-                "schema_version": SCHEMA_VERSION,
-                "granchan_version": __version__,
-                "config": config.toml,
-                "config_source": config.source,
-                "name": config.name,
-                "created": _created(),
-                "dt": result.dt,
-                "duration": result.duration,
-                "steps": result.steps,
-                "status": result.status,
-                "message": result.message,
-                "integrator": result.extras.get("integrator", config.solver.integrator),
-                "threads": result.extras.get("threads", 1),
-                "output_every": config.solver.output_every,
-                "sensor_every": config.solver.sensor_every,
-                "axial_damping": config.contact.axial_damping,
-                "restitution": restitution_from_damping(config.contact.axial_damping,
-                                                        config.contact.damping_mass),
-                "numba_version": numba.__version__,
-                "rebuilds": result.rebuilds,
-                "max_overlap_ratio": result.max_overlap_ratio,
-            }
-            attrs.update(_beyond_paper_attrs(config, packing))
+            attrs = root_attributes(result, config)
             attrs.update(extra_attrs or {})
             for key, value in attrs.items():
                 f.attrs[key] = value
-
-            def put(name, data, units, **kw):
-                ds = f.create_dataset(name, data=np.asarray(data), track_times=False, **kw)
-                ds.attrs["units"] = units
-                return ds
-
-            put("particles/radius", packing.radius, "m")
-            put("particles/mass", packing.mass, "kg")
-            put("particles/inertia", packing.inertia, "kg m^2")
-            put("particles/youngs_modulus", packing.youngs_modulus, "Pa")
-            put("particles/poisson_ratio", packing.poisson_ratio, "1")
-            put("particles/initial_position", packing.position, "m")
-            put("walls/point", packing.wall_point.reshape(-1, 2), "m")
-            put("walls/normal", packing.wall_normal.reshape(-1, 2), "1")
-            if packing.material_index is not None:
-                put("particles/material_index", packing.material_index, "1")
-                f["particles"].attrs["material_names"] = list(packing.material_names)
-            if packing.wall_passes_striker is not None:
-                put("walls/passes_striker", packing.wall_passes_striker.astype(np.int8), "1")
-            put("time", result.time, "s")
-            put("state/position", result.position, "m")
-            put("state/velocity", result.velocity, "m/s")
-            put("state/angle", result.angle, "rad")
-            put("state/omega", result.omega, "rad/s")
-            put("sensors/time", result.sensor_time, "s")
-            put("sensors/particle", packing.sensors, "1")
-            put("sensors/bead", packing.sensors, "1")
-            put("sensors/force", result.sensor_force, "N")
-            for term in ENERGY_TERMS:
-                put(f"energy/{term}", result.energy[term], "J")
-            f["energy"].attrs["initial_energy"] = result.initial_energy
-            f["energy"].attrs["closure_error"] = result.closure_error
+            _write_datasets(f, result)
     if config.resolved.get("output", {}).get("xdmf", True):
-        from granchan.io.export import write_xdmf  # export reads run files: import it late
         write_xdmf(path)  # RUN.xdmf beside RUN.h5, for ParaView (docs/geometries.md)
     return path
+
+
+def _write_datasets(f: h5py.File, result: Run) -> None:
+    def put(name, data, units):
+        ds = f.create_dataset(name, data=np.asarray(data), track_times=False)
+        ds.attrs["units"] = units
+
+    packing = result.packing
+    put("particles/radius", packing.radius, "m")
+    put("particles/mass", packing.mass, "kg")
+    put("particles/inertia", packing.inertia, "kg m^2")
+    put("particles/youngs_modulus", packing.youngs_modulus, "Pa")
+    put("particles/poisson_ratio", packing.poisson_ratio, "1")
+    put("particles/initial_position", packing.position, "m")
+    put("walls/point", packing.wall_point.reshape(-1, 2), "m")
+    put("walls/normal", packing.wall_normal.reshape(-1, 2), "1")
+    if packing.material_index is not None:
+        put("particles/material_index", packing.material_index, "1")
+        f["particles"].attrs["material_names"] = list(packing.material_names)
+    if packing.wall_passes_striker is not None:
+        put("walls/passes_striker", packing.wall_passes_striker.astype(np.int8), "1")
+    put("time", result.time, "s")
+    put("state/position", result.position, "m")
+    put("state/velocity", result.velocity, "m/s")
+    put("state/angle", result.angle, "rad")
+    put("state/omega", result.omega, "rad/s")
+    put("sensors/time", result.sensor_time, "s")
+    put("sensors/particle", packing.sensors, "1")
+    put("sensors/bead", packing.sensors, "1")
+    put("sensors/force", result.sensor_force, "N")
+    for term in ENERGY_TERMS:
+        put(f"energy/{term}", result.energy[term], "J")
+    f["energy"].attrs["initial_energy"] = result.initial_energy
+    f["energy"].attrs["closure_error"] = result.closure_error
+    # what rebuilds the packing exactly on reading (added after schema 1's first files)
+    put("particles/initial_velocity", packing.velocity, "m/s")
+    put("particles/initial_omega", packing.omega, "rad/s")
+    put("walls/normal_compliance", packing.wall_normal_compliance.reshape(-1), "1/Pa")
+    put("walls/shear_compliance", packing.wall_shear_compliance.reshape(-1), "1/Pa")
 
 
 def _beyond_paper_attrs(config: Config, packing) -> dict:
@@ -137,46 +255,14 @@ def _beyond_paper_attrs(config: Config, packing) -> dict:
     under (0 when barely touching).
     """
     geometry = config.resolved["geometry"]
-    attrs = {"static_load": float(getattr(packing, "static_load", 0.0))}
+    attrs = {"static_load": float(packing.static_load)}
     if geometry.get("radius_spread") or geometry.get("max_gap"):
         attrs["disorder_seed"] = int(geometry["seed"])
     return attrs
 
 
-@dataclass
-class Run:
-    """A run file read back into memory (see the module docstring for shapes)."""
-
-    path: Path
-    attrs: dict
-    radius: np.ndarray
-    mass: np.ndarray
-    inertia: np.ndarray
-    initial_position: np.ndarray
-    youngs_modulus: np.ndarray
-    poisson_ratio: np.ndarray
-    time: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    angle: np.ndarray
-    omega: np.ndarray
-    sensor_time: np.ndarray
-    sensor_particle: np.ndarray
-    sensor_force: np.ndarray
-    energy: dict
-    initial_energy: float
-
-    @property
-    def config_text(self) -> str:
-        return self.attrs["config"]
-
-    @property
-    def complete(self) -> bool:
-        return self.attrs.get("status") == "complete"
-
-
 def read_run(path: str | Path, *, states: bool = True) -> Run:
-    """Read a granchan run file; InputError (one line) if it is not one.
+    """Read a granchan run file into a :class:`Run`; InputError (one line) if it is not one.
 
     states=False skips /state (large) and returns empty arrays for it.
     """
@@ -196,25 +282,61 @@ def read_run(path: str | Path, *, states: bool = True) -> Run:
                 raise InputError(f"{path}: not a complete granchan run file: missing /{name}")
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in attrs.items()}
-        empty2 = np.zeros((0, 0, 2))
+        try:
+            config = load_config(text=attrs["config"], name=str(attrs.get("name") or path.stem))
+        except ConfigError as exc:
+            raise InputError(f"{path}: its recorded config does not load: {exc}") from None
         get = lambda name: f[name][()]  # noqa: E731
+        n = len(f["particles/radius"])
         return Run(
-            path=path, attrs=attrs,
-            radius=get("particles/radius"), mass=get("particles/mass"),
-            inertia=get("particles/inertia") if "particles/inertia" in f else None,
-            initial_position=(get("particles/initial_position") if "particles/initial_position"
-                              in f else get("state/position")[0]),
-            youngs_modulus=(get("particles/youngs_modulus") if "particles/youngs_modulus" in f
-                            else None),
-            poisson_ratio=(get("particles/poisson_ratio") if "particles/poisson_ratio" in f
-                           else None),
+            config=config, packing=_read_packing(f, config), path=path, _attrs=attrs,
+            dt=float(attrs.get("dt", config.solver.dt)),
+            duration=float(attrs.get("duration", config.solver.duration)),
+            steps=int(attrs.get("steps", 0)), status=str(attrs.get("status", "complete")),
+            message=str(attrs.get("message", "")),
+            max_overlap_ratio=float(attrs.get("max_overlap_ratio", 0.0)),
+            rebuilds=int(attrs.get("rebuilds", 0)),
+            extras={"integrator": attrs.get("integrator", config.solver.integrator),
+                    "threads": int(attrs.get("threads", 1))},
             time=get("time"),
-            position=get("state/position") if states else empty2,
-            velocity=get("state/velocity") if states else empty2,
-            angle=get("state/angle") if states else np.zeros((0, 0)),
-            omega=get("state/omega") if states else np.zeros((0, 0)),
-            sensor_time=get("sensors/time"), sensor_particle=get("sensors/particle"),
-            sensor_force=get("sensors/force"),
+            position=get("state/position") if states else np.zeros((0, n, 2)),
+            velocity=get("state/velocity") if states else np.zeros((0, n, 2)),
+            angle=get("state/angle") if states else np.zeros((0, n)),
+            omega=get("state/omega") if states else np.zeros((0, n)),
+            sensor_time=get("sensors/time"), sensor_force=get("sensors/force"),
             energy={t: get(f"energy/{t}") for t in ENERGY_TERMS},
             initial_energy=float(f["energy"].attrs.get("initial_energy", np.nan)),
         )
+
+
+def _read_packing(f: h5py.File, config: Config) -> Packing:
+    """The packing a run file records; fields older files lack come from its config."""
+    get = lambda name: f[name][()]  # noqa: E731
+    has = lambda name: name in f  # noqa: E731
+    fallback = None
+    if not all(has(k) for k in ("particles/initial_velocity", "particles/youngs_modulus",
+                                "walls/normal_compliance", "particles/inertia")):
+        fallback = build_packing(config)  # an older file: rebuild what it does not record
+    pick = lambda name, attr: get(name) if has(name) else getattr(fallback, attr)  # noqa: E731
+    radius = get("particles/radius")
+    position = (get("particles/initial_position") if has("particles/initial_position")
+                else get("state/position")[0])
+    material_names = tuple(str(v) for v in f["particles"].attrs.get("material_names",
+                                                                   ["default"]))
+    passes = get("walls/passes_striker").astype(bool) if has("walls/passes_striker") else None
+    return Packing(
+        position=position, radius=radius, mass=get("particles/mass"),
+        velocity=pick("particles/initial_velocity", "velocity"),
+        omega=pick("particles/initial_omega", "omega"),
+        inertia=pick("particles/inertia", "inertia"),
+        youngs_modulus=pick("particles/youngs_modulus", "youngs_modulus"),
+        poisson_ratio=pick("particles/poisson_ratio", "poisson_ratio"),
+        wall_point=get("walls/point"), wall_normal=get("walls/normal"),
+        wall_normal_compliance=pick("walls/normal_compliance", "wall_normal_compliance"),
+        wall_shear_compliance=pick("walls/shear_compliance", "wall_shear_compliance"),
+        sensors=np.asarray(get("sensors/particle"), dtype=np.int64),
+        material_index=(get("particles/material_index") if has("particles/material_index")
+                        else None),
+        material_names=material_names, wall_passes_striker=passes,
+        static_load=float(f.attrs.get("static_load", 0.0)),
+    )

@@ -51,8 +51,8 @@ def shear_compliance(youngs_modulus, poisson_ratio):
 
 
 def hertz_coefficient(radius_eff, normal_compliance_sum):
-    """A = 4/3 E* sqrt(R*) [N/m^1.5] (Eq 4, Eq 15)."""
-    return 4.0 / 3.0 * math.sqrt(radius_eff) / normal_compliance_sum
+    """A = 4/3 E* sqrt(R*) [N/m^1.5] (Eq 4, Eq 15); scalars or arrays."""
+    return 4.0 / 3.0 * np.sqrt(radius_eff) / normal_compliance_sum
 
 
 def pair_coefficients(radius, mass, youngs_modulus, poisson_ratio, i, j, *, tangential,
