@@ -88,7 +88,7 @@ $(FIGURES): $(FIG_DIR)/%.png: $(SIM_CODE) $(PLOT_CODE) | $(RUNS_STAMP)
 	$(GRANCHAN) plot $* -o $(FIG_DIR) --cache $(CACHE) --quiet
 
 $(FIG_DIR)/REPORT.md: $(CHAIN_CONFIGS) $(VARIANT_CONFIGS) $(SPEED_CONFIGS) $(SIM_CODE) \
-  $(PLOT_CODE) granchan/report/study.py granchan/report/markdown.py | $(RUNS_STAMP)
+  $(PLOT_CODE) $(wildcard granchan/report/*.py) | $(RUNS_STAMP)
 	$(PY) -m granchan.report -o $@ --cache $(CACHE) --jobs $(JOBS)
 
 $(FIG_NAMES): %: $(FIG_DIR)/%.png

@@ -1,4 +1,4 @@
-"""The reproduction report (granchan.report.study): its numbers, the open-choices study, the file.
+"""The reproduction report (granchan.report): its numbers, the open-choices study, the file.
 
 Small versions of the paper's configs (12 beads, 0.5 ms, dt = 1e-7 s) with
 the energy shares taken at 0.4 ms; each number is checked against an
@@ -10,8 +10,9 @@ import pytest
 
 from granchan.batch.cache import RunCache, run_key
 from granchan.figures import figure_configs
-from granchan.report.study import (CHOICES, NUMBERS, PAPER_NUMBERS, apply_setting, headline, main,
-                             run_study, verdict, write_report)
+from granchan.report.paper import NUMBERS, PAPER_NUMBERS, headline, verdict
+from granchan.report.study import CHOICES, apply_setting, run_study
+from granchan.report.write import main, write_report
 from granchan.simulate import simulate
 
 SMALL = ("geometry.beads=12", "solver.duration=5e-4", "solver.dt=1e-7")

@@ -64,10 +64,3 @@ def case_configs(kind: str, overrides: Sequence[str] = ()) -> dict[str, Config]:
     files = SET_FILES[kind]
     return {label: load_config(folder / name, overrides) for label, name in files.items()}
 
-
-def config_files(kind: str) -> list[Path]:
-    """The config files a set reads (for Make prerequisites and docs)."""
-    folder = config_dir()
-    if kind == "speeds":
-        return [folder / FULL_MODEL]
-    return [folder / name for name in SET_FILES[kind].values()]

@@ -2,6 +2,6 @@
 
 import sys
 
-from granchan.report.study import main
+from granchan.report.write import main
 
 sys.exit(main())

@@ -1,9 +1,9 @@
 """The reproduction report as markdown: tables, notes and the conclusion.
 
-:mod:`granchan.report.study` measures; this module writes what it measured. The
-conclusion's statements are built from the numbers (which setting moves
-which number, and by how much), so the text says what the tables show and
-no more. Changes smaller than a tenth of the paper's stated precision
+:mod:`granchan.report.paper` and :mod:`granchan.report.study` measure; this
+module writes what they measured. The conclusion's statements are built from
+the numbers (which setting moves which number, and by how much), so the text
+says what the tables show and no more. Changes smaller than a tenth of the paper's stated precision
 (:data:`NEGLIGIBLE`) count as no change.
 """
 
@@ -14,8 +14,9 @@ from typing import Mapping, Sequence
 
 from granchan import __version__
 from granchan.batch.cache import code_digest
-from granchan.report.study import (ENERGY_KEYS, EXPONENT_KEYS, NEGLIGIBLE, NUMBERS, PAPER_NUMBERS,
-                             SHARE_TIME, STUDY_SAMPLING, Headline, Study, setting_name, verdict)
+from granchan.report.paper import (ENERGY_KEYS, EXPONENT_KEYS, NEGLIGIBLE, NUMBERS,
+                                   PAPER_NUMBERS, SHARE_TIME, Headline, verdict)
+from granchan.report.study import STUDY_SAMPLING, Study, setting_name
 
 
 def _negligible(key: str) -> float:
