@@ -18,7 +18,7 @@ with three back-ends:
 
 ``function`` must be importable by name (a module-level function) and its
 inputs and results picklable. A task that raises an ``Exception`` fails
-alone: its :class:`Outcome` carries the error's one-line message (and, for a
+alone: its :class:`TaskOutcome` carries the error's one-line message (and, for a
 :class:`~granchan.errors.GranchanError`, its exit code) and the other tasks
 go on. Worker processes live for the whole map, so each loads the Numba
 kernels once (from the on-disk cache, ``cache=True``) and reuses the loaded
@@ -46,12 +46,12 @@ from typing import Any, Callable, Iterable, Iterator
 
 from granchan.errors import ConfigError, GranchanError
 
-__all__ = ["Outcome", "Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor",
+__all__ = ["TaskOutcome", "Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor",
            "make_executor", "default_workers"]
 
 
 @dataclass(frozen=True)
-class Outcome:
+class TaskOutcome:
     """What one task gave: its value, or the one-line error it raised.
 
     index: the task's position in the items given to :meth:`Executor.map`;
@@ -69,14 +69,14 @@ class Outcome:
         return self.error is None
 
 
-def call_task(function: Callable, index: int, item) -> Outcome:
-    """Run function(item) and capture an Exception as the Outcome's error (not BaseException)."""
+def call_task(function: Callable, index: int, item) -> TaskOutcome:
+    """Run function(item); an Exception (not BaseException) becomes the outcome's error."""
     try:
-        return Outcome(index, function(item))
+        return TaskOutcome(index, function(item))
     except GranchanError as exc:
-        return Outcome(index, error=str(exc), exit_code=exc.exit_code)
+        return TaskOutcome(index, error=str(exc), exit_code=exc.exit_code)
     except Exception as exc:  # a bug in a task: keep its type, fail this task alone
-        return Outcome(index, error=f"{type(exc).__name__}: {exc}", exit_code=1)
+        return TaskOutcome(index, error=f"{type(exc).__name__}: {exc}", exit_code=1)
 
 
 def default_workers() -> int:
@@ -90,7 +90,7 @@ def default_workers() -> int:
 class Executor:
     """Runs tasks; subclasses say where. Use as a context manager."""
 
-    def map(self, function: Callable, items: Iterable) -> Iterator[Outcome]:
+    def map(self, function: Callable, items: Iterable) -> Iterator[TaskOutcome]:
         """Outcomes of function(item) for every item, as they complete (any order)."""
         raise NotImplementedError
 
@@ -167,7 +167,7 @@ class ProcessExecutor(Executor):
                     if error is None:
                         yield future.result()
                     else:  # the worker died (killed, out of memory, crashed)
-                        yield Outcome(index, error=f"worker process failed: {error}",
+                        yield TaskOutcome(index, error=f"worker process failed: {error}",
                                       exit_code=1)
         except BaseException:
             self._stop()
@@ -235,7 +235,7 @@ class DaskExecutor(Executor):
             for future in as_completed(futures):
                 if future.status == "error":
                     index = futures.index(future)
-                    yield Outcome(index, error=f"dask task failed: {future.exception()}",
+                    yield TaskOutcome(index, error=f"dask task failed: {future.exception()}",
                                   exit_code=1)
                 else:
                     yield future.result()

@@ -36,146 +36,32 @@ as ``granchan run CONFIG --set ...`` would, so its run file holds the same
 datasets bit for bit. A failed point does not stop the others. Ctrl-C
 stops the workers, leaves no half-written file, writes the index of what
 finished and raises :class:`SweepInterrupted`; the same command resumes.
+
+Rooms: :mod:`granchan.batch.grid` parses the axes and names the points and
+their files, :mod:`granchan.batch.sweep_index` summarizes runs and writes
+``index.csv``; this module plans the points and runs them.
 """
 
 from __future__ import annotations
 
-import csv
 import functools
-import io
-import itertools
-import math
-import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Callable, Sequence
 
 import h5py
-import numpy as np
 
-from granchan.model.config import SCHEMA, Config, load_config, parse_override
-from granchan.errors import ConfigError, InputError
 from granchan.batch.executor import Executor, make_executor
-from granchan.kernels.dem import ENERGY_TERMS
-from granchan.io.atomic import stray_temporaries, write_text
-
-INDEX_NAME = "index.csv"
-SUMMARY_COLUMNS = ("peak_force_first", "peak_force_last", "first_sensor", "last_sensor") \
-    + tuple(f"share_{term}" for term in ENERGY_TERMS) + ("closure_error", "steps")
+from granchan.batch.grid import (  # noqa: F401  (re-exported: the sweep's public names)
+    Axis, describe_point, parse_vary, point_file_name, show_value, sweep_directory, sweep_points)
+from granchan.batch.sweep_index import (  # noqa: F401  (re-exported)
+    INDEX_NAME, SUMMARY_COLUMNS, summarize, write_index)
+from granchan.errors import ConfigError, InputError
+from granchan.io.atomic import stray_temporaries
+from granchan.model.config import Config, load_config, parse_override
 
 __all__ = ["Axis", "parse_vary", "sweep_points", "PointTask", "run_point", "summarize",
            "PointResult", "SweepResult", "SweepInterrupted", "run_sweep"]
-
-
-# --------------------------------------------------------------------------
-# Axes and points
-# --------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Axis:
-    """One ``--vary``: a dotted config key and its values."""
-
-    key: str
-    values: tuple
-
-
-_LINSPACE = re.compile(r"^\s*([^:\[\]]+):([^:\[\]]+):([^:\[\]]+)\s*$")
-
-
-def _number(text: str, where: str) -> float | int:
-    value = parse_override(f"v.v={text}")[1]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{where}: expected a number, got {text.strip()!r}")
-    return value
-
-
-def parse_vary(text: str) -> Axis:
-    """``"striker.velocity=0.1,0.5"`` or ``"contact.friction=0.05:0.2:4"`` -> Axis."""
-    where = f"--vary {text}"
-    if "=" not in text:
-        raise ConfigError(f"{where}: expected section.key=v1,v2,... or section.key=lo:hi:n")
-    key, _, spec = text.partition("=")
-    key = key.strip()
-    section, _, name = key.partition(".")
-    if section not in SCHEMA:
-        raise ConfigError(f"--vary {key}: unknown section [{section}]; expected one of "
-                          + ", ".join(SCHEMA))
-    if name not in SCHEMA[section]:
-        raise ConfigError(f"--vary {key}: unknown key {name!r} in [{section}]; expected one of "
-                          + ", ".join(SCHEMA[section]))
-    match = _LINSPACE.match(spec)
-    if match:
-        low, high = (_number(match.group(k), where) for k in (1, 2))
-        count = _number(match.group(3), where)
-        if not isinstance(count, int) or count < 1:
-            raise ConfigError(f"{where}: lo:hi:n needs a whole number n >= 1, got {count}")
-        values = np.linspace(low, high, count).tolist()
-        if isinstance(low, int) and isinstance(high, int) and \
-                all(float(v).is_integer() for v in values):
-            values = [int(round(v)) for v in values]
-        return Axis(key, tuple(values))
-    values = _split_values(spec, where)
-    if not values:
-        raise ConfigError(f"{where}: no values")
-    return Axis(key, tuple(values))
-
-
-def _split_values(spec: str, where: str) -> list:
-    """Comma-separated TOML values; brackets and quotes keep their commas."""
-    items, depth, quote, start = [], 0, None, 0
-    for position, char in enumerate(spec):
-        if quote:
-            quote = None if char == quote else quote
-        elif char in "\"'":
-            quote = char
-        elif char == "[":
-            depth += 1
-        elif char == "]":
-            depth -= 1
-        elif char == "," and depth == 0:
-            items.append(spec[start:position])
-            start = position + 1
-    items.append(spec[start:])
-    values = []
-    for item in items:
-        if not item.strip():
-            raise ConfigError(f"{where}: an empty value between commas")
-        values.append(parse_override(f"v.v={item}")[1])
-    return values
-
-
-def sweep_points(axes: Sequence[Axis], zip_: bool = False) -> list[dict[str, Any]]:
-    """The points: dicts {key: value}, Cartesian product (first axis slowest) or zip."""
-    keys = [axis.key for axis in axes]
-    if len(set(keys)) != len(keys):
-        repeated = sorted({k for k in keys if keys.count(k) > 1})
-        raise ConfigError(f"--vary {repeated[0]}: the same key is varied twice")
-    if zip_:
-        lengths = {axis.key: len(axis.values) for axis in axes}
-        if len(set(lengths.values())) > 1:
-            shown = ", ".join(f"{k} has {n}" for k, n in lengths.items())
-            raise ConfigError(f"--zip: every --vary needs the same number of values; {shown}")
-        rows = zip(*(axis.values for axis in axes))
-    else:
-        rows = itertools.product(*(axis.values for axis in axes))
-    return [dict(zip(keys, row)) for row in rows]
-
-
-def show_value(value) -> str:
-    """A point value as the index and file names show it (floats to 10 digits)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return f"{value:.10g}"
-    return str(value)
-
-
-def point_file_name(name: str, index: int, values: Mapping[str, Any]) -> str:
-    """``<name>_<index:04d>_<key=value>_....h5``, safe characters only, at most ~160."""
-    parts = [f"{key.rpartition('.')[2]}={show_value(v)}" for key, v in values.items()]
-    slug = re.sub(r"[^A-Za-z0-9._=+-]", "-", "_".join(parts))[:120].strip("-_.")
-    stem = re.sub(r"[^A-Za-z0-9._-]", "-", name)[:40] or "run"
-    return f"{stem}_{index:04d}" + (f"_{slug}" if slug else "") + ".h5"
 
 
 # --------------------------------------------------------------------------
@@ -200,27 +86,6 @@ class PointTask:
     def config(self) -> Config:
         return load_config(self.source, dict(self.overrides), text=self.config_text,
                            name=self.name)
-
-
-def summarize(run) -> dict:
-    """Summary numbers of a RunResult or a read-back Run (SUMMARY_COLUMNS)."""
-    force = np.asarray(run.sensor_force)
-    sensors = np.asarray(run.packing.sensors if hasattr(run, "packing") else run.sensor_particle)
-    summary: dict[str, Any] = {k: None for k in SUMMARY_COLUMNS}
-    if force.size and len(sensors):
-        summary.update(peak_force_first=float(force[:, 0].max()),
-                       peak_force_last=float(force[:, -1].max()),
-                       first_sensor=int(sensors[0]), last_sensor=int(sensors[-1]))
-    e0 = float(run.initial_energy)
-    if e0 > 0 and len(run.energy[ENERGY_TERMS[0]]):
-        for term in ENERGY_TERMS:
-            summary[f"share_{term}"] = float(run.energy[term][-1] / e0)
-        total = sum(np.asarray(run.energy[t]) * (-1.0 if t == "stiffness_work" else 1.0)
-                    for t in ENERGY_TERMS)
-        summary["closure_error"] = float(np.max(np.abs(total - e0)) / e0)
-    steps = getattr(run, "steps", None)
-    summary["steps"] = int(steps if steps is not None else run.attrs.get("steps", 0))
-    return summary
 
 
 def run_point(task: PointTask) -> dict:
@@ -327,7 +192,7 @@ def plan_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fal
     for axis in axes:
         if axis.key in fixed:
             raise ConfigError(f"--vary {axis.key}: also given with --set; vary it or set it")
-    directory = Path(output_dir) if output_dir is not None else Path("runs") / f"{base.name}-sweep"
+    directory = sweep_directory(base.name, output_dir)
     planned = []
     for index, values in enumerate(points):
         output = directory / point_file_name(base.name, index, values)
@@ -338,7 +203,7 @@ def plan_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fal
             config = task.config()
         except ConfigError as exc:
             point.status, point.exit_code = "failed", exc.exit_code
-            point.message = f"point {index} ({_describe(values)}): {exc}"
+            point.message = f"point {index} ({describe_point(values)}): {exc}"
             task = None
         else:
             if _is_complete(output, config):
@@ -346,10 +211,6 @@ def plan_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fal
                 task = None
         planned.append((point, task))
     return base, directory, [axis.key for axis in axes], planned
-
-
-def _describe(values: Mapping[str, Any]) -> str:
-    return ", ".join(f"{k}={show_value(v)}" for k, v in values.items())
 
 
 def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = False,
@@ -417,7 +278,7 @@ def _record(point: PointResult, outcome) -> None:
         point.exit_code = 3 if point.status == "unstable" else 0
     else:
         point.status, point.exit_code = "failed", outcome.exit_code
-        point.message = f"point {point.index} ({_describe(point.values)}): {outcome.error}"
+        point.message = f"point {point.index} ({describe_point(point.values)}): {outcome.error}"
 
 
 def _read_summary(point: PointResult) -> None:
@@ -443,23 +304,3 @@ def _remove_partial(points: Sequence[PointResult]) -> None:
     for point in points:
         for stray in stray_temporaries(point.output):
             stray.unlink(missing_ok=True)
-
-
-def write_index(result: SweepResult) -> Path:
-    """Write ``index.csv`` atomically: one row per point (module docstring)."""
-    columns = ["point", *result.keys, "status", "output", "message", *SUMMARY_COLUMNS]
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns)
-    for point in result.points:
-        summary = point.summary or {}
-        writer.writerow([point.index, *(show_value(point.values[k]) for k in result.keys),
-                         point.status, point.output.name, point.message,
-                         *(_csv_number(summary.get(k)) for k in SUMMARY_COLUMNS)])
-    return write_text(result.index_path, buffer.getvalue())
-
-
-def _csv_number(value) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return ""
-    return repr(value) if isinstance(value, float) else str(value)
