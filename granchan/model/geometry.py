@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granchan.model.config import Config
+from granchan.model.schema import hex_pattern_columns
 from granchan.model.contact import normal_compliance, shear_compliance
 from granchan.errors import ConfigError
 
@@ -130,9 +131,8 @@ def build_packing(config: Config) -> Packing:
 
 def _material_wall(config: Config):
     """Compliances of a wall of the beads' material (the paper's assumption)."""
-    m = config.material
-    return normal_compliance(m.youngs_modulus, m.poisson_ratio), \
-        shear_compliance(m.youngs_modulus, m.poisson_ratio)
+    e, nu = config.material.youngs_modulus, config.material.poisson_ratio
+    return normal_compliance(e, nu), shear_compliance(e, nu)
 
 
 def _chain(config: Config):
@@ -246,8 +246,6 @@ def _hex_packing(config: Config):
 
 def _hex_pattern(config: Config):
     """A hex channel of columns p, q, p, q, ... beads (module docstring)."""
-    from granchan.model.config import hex_pattern_columns
-
     r = config.material.radius
     p, q = hex_pattern_columns(config.geometry.pattern)
     units = config.geometry.beads // (p + q)

@@ -1,0 +1,134 @@
+"""The package's shape (docs/architecture.md): one-way imports, module sizes, the cache's code.
+
+Read from the source with ``ast`` (tools/architecture.py), every import
+counted, including those inside functions: a lazy import still ties two
+modules together.
+"""
+
+import hashlib
+import importlib.util
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from granchan.batch.cache import code_digest
+from granchan.batch.code_files import PACKAGE, simulation_code
+
+ROOT = Path(__file__).resolve().parent.parent
+_spec = importlib.util.spec_from_file_location("architecture", ROOT / "tools" / "architecture.py")
+architecture = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(architecture)
+
+GRAPH = architecture.import_graph()
+
+# Known exceptions, each with its reason; each test below fails (strict xfail)
+# once its exception is gone, so that its entry is removed with it.
+KNOWN_CYCLES = {
+    frozenset({"granchan.io.runfile", "granchan.io.export"}):
+        "the lead (io/runfile.py) untangles write_run calling export.write_xdmf",
+}
+LONG_MODULES = {
+    "granchan.fitting.fit": "the fitting engineer splits fit.py in this round (issue 10)",
+    "granchan.kernels.dem": "the kernel engineer reorganises kernels/ in this round (issue 10)",
+    "granchan.kernels.verlet": "the kernel engineer reorganises kernels/ in this round (issue 10)",
+}
+# Where every function is at most MAX_FUNCTION_LINES lines (or says why, and is listed here)
+SHORT_FUNCTION_AREAS = ("granchan.model", "granchan.batch", "granchan.report",
+                        "granchan.io.export", "granchan.io.measured", "granchan.figures")
+DOWNSTREAM = ("analysis", "fitting", "batch", "report", "figures", "cli")
+
+
+def _under(module: str, *prefixes: str) -> bool:
+    return any(module == p or module.startswith(p + ".") for p in prefixes)
+
+
+def test_the_import_graph_is_read_from_every_module():
+    assert "granchan.report.markdown" in GRAPH["granchan.report.write"]
+    # an import inside a function counts (batch.sweep imports simulate inside run_point)
+    assert "granchan.simulate" in GRAPH["granchan.batch.sweep"]
+    assert len(GRAPH) == len(list(PACKAGE.rglob("*.py")))
+
+
+def test_cycles_are_found():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert architecture.cycles(graph) == [frozenset("abc")]
+
+
+def test_no_import_cycles():
+    unexpected = [sorted(c) for c in architecture.cycles(GRAPH) if c not in KNOWN_CYCLES]
+    assert unexpected == []
+
+
+@pytest.mark.parametrize("cycle", [pytest.param(cycle, id=" <-> ".join(sorted(cycle)),
+                                                marks=pytest.mark.xfail(strict=True,
+                                                                        reason=reason))
+                                   for cycle, reason in KNOWN_CYCLES.items()])
+def test_known_cycle_is_gone(cycle):
+    assert cycle not in architecture.cycles(GRAPH)
+
+
+def test_no_module_is_longer_than_400_lines():
+    long = architecture.long_modules(architecture.MAX_MODULE_LINES)
+    assert {m: n for m, n in long.items() if m not in LONG_MODULES} == {}
+
+
+@pytest.mark.parametrize("module", [pytest.param(module, marks=pytest.mark.xfail(
+    strict=True, reason=reason)) for module, reason in LONG_MODULES.items()])
+def test_known_long_module_is_shortened(module):
+    assert module not in architecture.long_modules(architecture.MAX_MODULE_LINES)
+
+
+def test_functions_are_at_most_80_lines():
+    long = [f"{module}:{line} {name} ({lines} lines)"
+            for module, name, line, lines in architecture.long_functions()
+            if _under(module, *SHORT_FUNCTION_AREAS)]
+    assert long == []
+
+
+def test_kernels_import_only_kernels_numba_numpy_and_the_standard_library():
+    allowed = set(sys.stdlib_module_names) | {"numba", "numpy"}
+    for name, path in architecture.modules().items():
+        if _under(name, "granchan.kernels"):
+            bad = sorted(t for t in architecture.imports(name, path)
+                         if not _under(t, "granchan.kernels") and t.split(".")[0] not in allowed)
+            assert bad == [], f"{name} imports {bad}"
+
+
+def test_model_imports_nothing_downstream():
+    for name, targets in GRAPH.items():
+        if _under(name, "granchan.model"):
+            bad = sorted(t for t in targets
+                         if _under(t, *(f"granchan.{d}" for d in ("io",) + DOWNSTREAM)))
+            assert bad == [], f"{name} imports {bad}"
+
+
+def _relative(files) -> set[str]:
+    return {f.relative_to(PACKAGE).as_posix() for f in files}
+
+
+def test_the_code_digest_covers_the_simulation_and_nothing_downstream():
+    covered = _relative(simulation_code())
+    upstream = _relative([*(PACKAGE / "model").rglob("*.py"), *(PACKAGE / "kernels").rglob("*.py"),
+                          PACKAGE / "simulate.py", PACKAGE / "io" / "runfile.py"])
+    assert upstream <= covered
+    assert not [f for f in covered if f.split("/")[0] in DOWNSTREAM]
+
+
+def test_the_code_digest_hashes_exactly_those_files():
+    digest = hashlib.sha256()
+    for file in simulation_code():
+        digest.update(file.relative_to(PACKAGE).as_posix().encode() + b"\0" + file.read_bytes())
+    assert code_digest() == digest.hexdigest()
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+def test_the_makefile_sim_code_is_the_same_list():
+    database = subprocess.run(["make", "-pn", "-f", "Makefile", "help", f"PYTHON={sys.executable}"],
+                              cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    [line] = [line for line in database.splitlines() if re.match(r"^SIM_CODE :?= ", line)]
+    listed = line.split("=", 1)[1].split()
+    assert listed == [f.relative_to(ROOT).as_posix() for f in simulation_code()]
