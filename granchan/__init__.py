@@ -9,8 +9,14 @@ Data flows one way: TOML file -> :mod:`granchan.model.config` -> :mod:`granchan.
 (a :class:`~granchan.model.geometry.Packing`) -> :mod:`granchan.kernels` (via
 :mod:`granchan.simulate`) -> run file (:mod:`granchan.io.runfile`) -> analysis,
 fits and figures.
+
+The Python API (docs/api.md) lives at this top level: :func:`load_config`,
+:func:`simulate`, :func:`simulate_many`, :func:`open_run` (``Run.save``), and
+the analysis functions of :mod:`granchan.analysis`. Names are imported on
+first use, so ``import granchan`` compiles nothing.
 """
 
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
 
 try:
@@ -18,4 +24,17 @@ try:
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
-__all__ = ["__version__"]
+from granchan.api import load_config, open_run, simulate, simulate_many  # noqa: E402
+
+# Analysis functions, imported from granchan.analysis when first asked for.
+_ANALYSIS = ("find_peaks", "wave_speeds", "wave_table", "nesterenko_speed", "contact_peaks",
+             "power_law_fit", "pooled_fit", "energy_series", "energy_at", "compare_energy",
+             "waves_report", "energy_report")
+
+__all__ = ["__version__", "load_config", "simulate", "simulate_many", "open_run", *_ANALYSIS]
+
+
+def __getattr__(name):  # PEP 562: lazy analysis names
+    if name in _ANALYSIS:
+        return getattr(import_module("granchan.analysis"), name)
+    raise AttributeError(f"module 'granchan' has no attribute {name!r}")

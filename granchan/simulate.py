@@ -25,6 +25,8 @@ for bit); with 1 thread and RK4 the loop is ``dem.integrate`` itself.
 
 from __future__ import annotations
 
+import sys
+import types
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -225,9 +227,14 @@ def simulate(config: Config, packing: Packing | None = None,
     exact_arm = config.contact.torque_arm == "exact"
 
     stepper = _Stepper(config, packing)
+    recorder = _contact_recorder(config, packing)  # output.contacts: lists at output steps
+    if recorder is not None:
+        recorder.record(0, y, contacts)
     step, rebuilds, status, worst = 0, 0, dem.DONE, 0.0
     while True:
         step_end = min(step + CHUNK_STEPS, total_steps)
+        if recorder is not None:
+            step_end = recorder.chunk_end(step, step_end)
         status, step, chunk_worst = stepper(
             y, n, contacts.pair_i, contacts.pair_j, contacts.pair_coef, contacts.wall_of,
             contacts.wall_particle, contacts.wall_coef, packing.wall_point, packing.wall_normal,
@@ -244,6 +251,9 @@ def simulate(config: Config, packing: Packing | None = None,
             contacts.rebuild(y[:2 * n].reshape(n, 2).copy(), y[o_ps:o_ws], y[o_ws:o_led])
             y = np.concatenate([y[:6 * n], contacts.pair_slip, contacts.wall_slip, ledger])
             rebuilds += 1
+        if recorder is not None and status in (dem.DONE, dem.REBUILD):
+            recorder.record(step, y, contacts)
+        if status == dem.REBUILD:
             continue
         if progress is not None:
             progress(step, total_steps)
@@ -263,6 +273,9 @@ def simulate(config: Config, packing: Packing | None = None,
         # state output: keep the rows of the steps before it
         kept_samples = step // sensor_every
         kept_states = -(-step // output_every)
+    extras = {"integrator": stepper.integrator, "threads": stepper.threads}
+    if recorder is not None:
+        extras["contacts"] = recorder.frames(dt, kept_states)
     return RunResult(
         packing=packing, dt=dt, duration=total_steps * dt, steps=step,
         time=np.arange(kept_states) * output_every * dt,
@@ -273,6 +286,28 @@ def simulate(config: Config, packing: Packing | None = None,
         energy={name: energy[:kept_samples, k].copy() for k, name in enumerate(dem.ENERGY_TERMS)},
         initial_energy=float(initial_energy[0]),
         status=result_status, message=message, max_overlap_ratio=float(worst),
-        rebuilds=rebuilds,
-        extras={"integrator": stepper.integrator, "threads": stepper.threads},
+        rebuilds=rebuilds, extras=extras,
     )
+
+
+def _contact_recorder(config: Config, packing: Packing):
+    """A :class:`granchan.recorder.ContactRecorder` when the config asks for contacts."""
+    if not config.resolved["output"].get("contacts", False):
+        return None
+    from granchan.recorder import ContactRecorder  # compiles its kernel only when asked for
+
+    return ContactRecorder(config, packing)
+
+
+class _CallableModule(types.ModuleType):
+    """``granchan.simulate`` names both this module and the top-level API function
+    (:func:`granchan.api.simulate`); importing the module binds it over the function
+    on the package, so the module itself calls like that function."""
+
+    def __call__(self, config, overrides=None, **kwargs):
+        from granchan.api import simulate as api_simulate
+
+        return api_simulate(config, overrides, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

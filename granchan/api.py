@@ -1,0 +1,89 @@
+"""The Python API a notebook relies on: load, simulate, open, save, analyse.
+
+Re-exported at the top level (``granchan.simulate(...)`` and so on), so a
+notebook reads::
+
+    import granchan
+    run = granchan.simulate("configs/chain64.toml", {"solver.duration": 2e-4})
+    run.save("chain.h5")
+    table = granchan.wave_table(granchan.open_run("chain.h5"))
+
+Every function here is a thin door onto the module that owns the work
+(:mod:`granchan.model.config`, :mod:`granchan.simulate`,
+:mod:`granchan.io.runfile`); those are imported on first call, so that
+``import granchan`` stays cheap (no Numba, no HDF5). docs/api.md has the
+worked example.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+Overrides = Mapping[str, Any] | Iterable[str] | None
+
+
+def load_config(path: str | Path, overrides: Overrides = None):
+    """A validated :class:`granchan.model.config.Config` from a TOML file.
+
+    overrides: ``{"striker.velocity": 1.0, "solver.duration": 2e-4}`` (dotted
+    keys, Python values) or ``["striker.velocity=1.0"]`` (as ``--set`` takes).
+    Raises :class:`granchan.errors.ConfigError` (one line) on any mistake.
+    """
+    from granchan.model.config import load_config as _load
+
+    return _load(path, overrides or ())
+
+
+def _as_config(config, overrides: Overrides):
+    from granchan.model.config import Config
+
+    if isinstance(config, Config):
+        return config.with_overrides(overrides) if overrides else config
+    return load_config(config, overrides)
+
+
+def simulate(config, overrides: Overrides = None, *, progress=None):
+    """Simulate a config (a path or a loaded Config) and return its :class:`Run`.
+
+    Never raises for an unstable run: check ``run.complete`` and
+    ``run.message``. ``progress(step, total_steps)`` is called after each chunk.
+    """
+    from granchan.simulate import simulate as _simulate
+
+    config = _as_config(config, overrides)
+    return _bind(_simulate(config, progress=progress), config)
+
+
+def _bind(result, config):
+    """Give a fresh result what the unified Run type carries: its config and ``save``.
+
+    (Kept until ``granchan.simulate.simulate`` returns
+    :class:`granchan.io.runfile.Run` itself; then this is the identity.)
+    """
+    if not hasattr(result, "save"):
+        result.config = config
+        result.save = lambda path, _r=result, _c=config: _save(_r, _c, path)
+    return result
+
+
+def _save(result, config, path) -> Path:
+    from granchan.io.runfile import write_run
+
+    return write_run(path, config, result)
+
+
+def open_run(path: str | Path, *, states: bool = True):
+    """Read a run file (``granchan run`` or ``Run.save``); InputError if it is not one."""
+    from granchan.io.runfile import read_run
+
+    return read_run(path, states=states)
+
+
+def simulate_many(configs, overrides: Overrides = None) -> list:
+    """Simulate several configs (paths or Configs), in order; a list of runs.
+
+    A plain loop over :func:`simulate`: the ensemble kernel replaces it where
+    ``granchan.simulate.simulate_many`` exists (see ``granchan/__init__.py``).
+    """
+    return [simulate(config, overrides) for config in configs]

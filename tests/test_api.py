@@ -1,0 +1,98 @@
+"""The top-level Python API (granchan/api.py) and the documented example that uses it."""
+
+import runpy
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import granchan
+from granchan.errors import ConfigError
+from granchan.io.runfile import Run
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TWO_BEADS = """
+[geometry]
+kind = "chain"
+beads = 1
+end = "free"
+[contact]
+tangential = false
+axial_damping = 0.0
+[solver]
+dt = 1e-7
+duration = 3e-4
+output_every = 50
+[output]
+xdmf = false
+"""
+
+
+def test_import_compiles_and_loads_nothing():
+    code = ("import sys, granchan; assert callable(granchan.simulate); "
+            "print(sorted(m for m in ('numba', 'h5py', 'granchan.simulate', 'scipy') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_simulate_save_and_open_run_agree(write_config, tmp_path):
+    path = write_config(TWO_BEADS)
+    run = granchan.simulate(path, {"striker.velocity": 1.0})
+    assert run.complete and run.closure_error < 1e-6
+    saved = run.save(tmp_path / "two.h5")
+    again = granchan.open_run(saved)
+    assert isinstance(again, Run)
+    np.testing.assert_array_equal(again.sensor_force, run.sensor_force)
+    np.testing.assert_array_equal(again.position, run.position)
+    # momentum of the striker goes to the bead: an elastic head-on collision swaps speeds
+    np.testing.assert_allclose(again.velocity[-1, :, 0], [0.0, 1.0], atol=1e-6)
+
+
+def test_simulate_takes_a_loaded_config_and_overrides(write_config):
+    config = granchan.load_config(write_config(TWO_BEADS), {"striker.velocity": 2.0})
+    assert config.striker.velocity == 2.0
+    slow = granchan.simulate(config, ["striker.velocity=0.5"])
+    assert slow.initial_energy == pytest.approx(0.5 * 28.2e-3 * 0.25, rel=1e-12)
+
+
+def test_simulate_many_is_simulate_per_config(write_config):
+    path = write_config(TWO_BEADS)
+    runs = granchan.simulate_many([path, granchan.load_config(path, {"striker.velocity": 3.0})])
+    single = granchan.simulate(path, {"striker.velocity": 3.0})
+    assert len(runs) == 2
+    np.testing.assert_array_equal(runs[1].sensor_force, single.sensor_force)
+
+
+def test_the_module_granchan_simulate_still_imports_and_calls(write_config):
+    import granchan.simulate as module
+
+    assert module.RunResult is not None and callable(module.simulate)
+    run = granchan.simulate(write_config(TWO_BEADS))
+    assert run.complete
+
+
+def test_bad_override_is_one_clear_error(write_config):
+    with pytest.raises(ConfigError, match=r"--set striker.velocity: expected a number"):
+        granchan.simulate(write_config(TWO_BEADS), {"striker.velocity": "fast"})
+
+
+def test_analysis_functions_at_the_top_level():
+    assert granchan.wave_table is granchan.analysis.wave_table
+    assert granchan.energy_report is granchan.analysis.energy_report
+    with pytest.raises(AttributeError):
+        granchan.no_such_function
+
+
+def test_documented_example_runs_and_recovers_nesterenko(tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    example = runpy.run_path(str(ROOT / "examples" / "api_example.py"))
+    result = example["main"](tmp_path)
+    assert abs(result["exponent"] - 1 / 6) < 0.01    # V ~ F^(1/6) in a Hertzian chain
+    assert result["closure_error"] < 1e-6
+    assert result["path"].exists()
+    assert "granchan.wave_table(granchan.open_run(path))" in (ROOT / "docs/api.md").read_text()
