@@ -234,3 +234,17 @@ def test_run_file_missing_a_group_names_it(command, group, runs, tmp_path):
     with h5py.File(damaged, "a") as f:
         del f[group]
     assert_one_line_error(invoke(command, damaged), str(damaged), f"missing /{group}/")
+
+
+def test_energy_compare_keeps_long_run_names_whole_at_80_columns(runs, tmp_path):
+    import shutil
+
+    first = shutil.copy(runs["axial"], tmp_path / "hex121-rotational-damping-variant.h5")
+    second = shutil.copy(runs["channel"], tmp_path / "hex121-rotational-variant.h5")
+    result = runner.invoke(app, ["energy", str(first), "--compare", str(second), "--at", "0.1ms"],
+                           terminal_width=80, env={"COLUMNS": "80"})
+    assert result.exit_code == 0, result.output
+    text = result.stdout
+    assert "…" not in text
+    for name in ("hex121-rotational-damping-variant.h5", "hex121-rotational-variant.h5"):
+        assert name in text

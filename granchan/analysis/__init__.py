@@ -11,7 +11,9 @@ solver. SI units throughout.
   saved states (what Nesterenko's theory relates the speed to);
 - :mod:`~granchan.analysis.power_law`: V_s = C F_m^n fits (Fig 8);
 - :mod:`~granchan.analysis.energy`: the energy ledger over time, at chosen
-  times, and the differences between model variants (Figs 9-11).
+  times, and the differences between model variants (Figs 9-11);
+- :mod:`~granchan.analysis.report`: the reports over run files behind
+  ``granchan waves`` and ``granchan energy`` (plain dicts, SI units).
 """
 
 from granchan.analysis.contacts import ContactPeaks, contact_peaks
@@ -20,6 +22,7 @@ from granchan.analysis.energy import (LEDGER_TERMS, SERIES, EnergyComparison, co
 from granchan.analysis.power_law import PowerLaw, pooled_fit, power_law_fit
 from granchan.analysis.waves import (WaveTable, find_peaks, nesterenko_speed, wave_speeds,
                                      wave_table)
+from granchan.analysis.report import energy_report, waves_report
 
 __all__ = [
     "find_peaks", "wave_speeds", "WaveTable", "wave_table", "nesterenko_speed",
@@ -27,4 +30,5 @@ __all__ = [
     "PowerLaw", "power_law_fit", "pooled_fit",
     "LEDGER_TERMS", "SERIES", "energy_series", "energy_at", "initial_energy",
     "EnergyComparison", "compare_energy",
+    "waves_report", "energy_report",
 ]

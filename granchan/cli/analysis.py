@@ -18,8 +18,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from granchan.analysis import (SERIES, compare_energy, energy_at, energy_series, pooled_fit,
-                               power_law_fit, wave_table)
+from granchan.analysis import SERIES, energy_report, energy_series, waves_report
 from granchan.cli._app import app, console, friendly, out
 from granchan.model.config import parse_time
 from granchan.errors import ConfigError
@@ -65,47 +64,9 @@ def _warn_incomplete(run) -> None:
                       f"{run.attrs.get('message', '')}", highlight=False)
 
 
-def _fit_or_reason(fit):
-    """(PowerLaw, None) or (None, why it could not be fitted)."""
-    try:
-        return fit(), None
-    except ValueError as exc:
-        return None, str(exc)
-
-
 # --------------------------------------------------------------------------
 # granchan waves
 # --------------------------------------------------------------------------
-def waves_report(paths, fit: bool = False, skip_first: int = 0, skip_last: int = 0) -> dict:
-    """Wave tables of run files and, with ``fit``, their power laws. Importable.
-
-    Returns {"runs": [WaveTable.to_dict() + {"fit": PowerLaw dict or None,
-    "fit_error": str or None}], "pooled_fit": ..., "pooled_fit_error": ...}
-    (pooled keys only with fit and more than one run).
-    """
-    if skip_first < 0 or skip_last < 0:
-        raise ConfigError("--skip-first/--skip-last: expected a whole number >= 0")
-    tables = []
-    for path in paths:
-        run = read_run(path, states=False)
-        _warn_incomplete(run)
-        tables.append(wave_table(run))
-    report = {"runs": []}
-    for table in tables:
-        entry = table.to_dict()
-        if fit:
-            law, why = _fit_or_reason(lambda t=table: power_law_fit(*t.intervals(skip_first,
-                                                                                 skip_last)))
-            entry["fit"], entry["fit_error"] = (law.to_dict() if law else None), why
-        report["runs"].append(entry)
-    if fit and len(tables) > 1:
-        law, why = _fit_or_reason(lambda: pooled_fit(tables, skip_first, skip_last))
-        report["pooled_fit"], report["pooled_fit_error"] = (law.to_dict() if law else None), why
-    if fit:
-        report["skip_first"], report["skip_last"] = skip_first, skip_last
-    return report
-
-
 def _fit_text(law: dict | None, why: str | None) -> str:
     if law is None:
         return f"no fit: {why}"
@@ -174,7 +135,7 @@ def waves_cli(
 ):
     """Peak force, peak time and wave speed at each sensor bead of RUNS."""
     fmt = _output_format(json_, csv_)
-    report = waves_report(runs, fit, skip_first, skip_last)
+    report = waves_report(runs, fit, skip_first, skip_last, warn=_warn_incomplete)
     if fmt == "json":
         typer.echo(json.dumps(_finite(report), indent=2))
     elif fmt == "csv":
@@ -189,37 +150,16 @@ def waves_cli(
 # --------------------------------------------------------------------------
 # granchan energy
 # --------------------------------------------------------------------------
-def energy_report(path, at=(), compare=(), relative_to: str = "previous") -> dict:
-    """The energy ledger of a run at times ``at`` [s] (default: its last sample) and,
-    with ``compare`` (more run files), the differences between runs. Importable.
-
-    Returns {"runs": [{"path", "initial_energy", "max_closure_error", "at": [energy_at
-    rows]}], "comparisons": [EnergyComparison.to_dict() per time]}.
-    """
-    runs = [read_run(p, states=False) for p in (path, *compare)]
-    for run in runs:
-        _warn_incomplete(run)
-    times = list(at) or [float(runs[0].sensor_time[-1]) if len(runs[0].sensor_time) else 0.0]
-    report = {"runs": [], "comparisons": []}
-    for run in runs:
-        closure = energy_series(run)["closure_error"]
-        report["runs"].append({
-            "path": str(run.path), "initial_energy": float(run.initial_energy),
-            "max_closure_error": float(abs(closure).max()) if len(closure) else 0.0,
-            "at": energy_at(run, times)})
-    if compare:
-        labels = [str(run.path) for run in runs]
-        for t in times:
-            report["comparisons"].append(
-                compare_energy(runs, labels, at=t, relative_to=relative_to).to_dict())
-    return report
-
-
 def _short_names(paths) -> dict:
     """File names where they tell the runs apart, else the paths as given."""
     names = [Path(p).name for p in paths]
     unique = len(set(names)) == len(names)
     return {str(p): (name if unique else str(p)) for p, name in zip(paths, names)}
+
+
+def _name_width(names) -> int:
+    """Width that keeps run names whole, leaving 50 columns of an 80-column terminal for numbers."""
+    return min(max((len(n) for n in names), default=3), 30)
 
 
 def _print_energy_tables(report: dict) -> None:
@@ -244,7 +184,8 @@ def _print_energy_tables(report: dict) -> None:
                   f"max |.| over the run {entry['max_closure_error']:.2e}", highlight=False)
     for comparison in report["comparisons"]:
         shares = Table(title=escape(f"shares at {comparison['at'] * 1e3:g} ms [% E0]"))
-        shares.add_column("run")
+        # run names in full (folded, never cut with an ellipsis): variants differ at the end
+        shares.add_column("run", overflow="fold", min_width=_name_width(short.values()))
         for header in ("KE+PE", "KE_rot", "mechanical", "dissipated", "closure error"):
             shares.add_column(header, justify="right")
         for label, row in zip(comparison["labels"], comparison["rows"]):
@@ -255,7 +196,8 @@ def _print_energy_tables(report: dict) -> None:
         out.print(shares)
         table = Table(title=f"differences at {comparison['at'] * 1e3:g} ms "
                             "(reference minus variant, % of E0)")
-        table.add_column("reference -> variant")
+        table.add_column("reference -> variant", overflow="fold",
+                         min_width=_name_width(short.values()))
         table.add_column("translational", justify="right")
         table.add_column("mechanical", justify="right")
         table.add_column("rotational KE", justify="right")
@@ -306,7 +248,7 @@ def energy_cli(
     if fmt == "csv":
         _write_energy_csv([run, *compare], with_run_column=bool(compare))
         return
-    report = energy_report(run, times, compare, relative_to)
+    report = energy_report(run, times, compare, relative_to, warn=_warn_incomplete)
     if fmt == "json":
         typer.echo(json.dumps(_finite(report), indent=2))
     else:
