@@ -105,8 +105,9 @@ def test_lammps_csv_and_vtk_exports(run_file, tmp_path):
     np.testing.assert_allclose(float(last[3]), run.position[(steps - 1) // 2 * 2, n - 1, 0])
 
     files = export_run(run_file, "vtk", tmp_path / "vtk")
-    assert len(files) == steps
-    lines = files[-1].read_text().splitlines()
+    legacy = [f for f in files if f.suffix == ".vtk"]
+    assert len(legacy) == steps and [f.suffix for f in files].count(".vtp") == steps
+    lines = legacy[-1].read_text().splitlines()
     assert lines[0].startswith("# vtk DataFile") and f"POINTS {n} double" in lines
     assert f"POINT_DATA {n}" in lines and "VECTORS velocity double" in lines
 
@@ -121,3 +122,73 @@ def test_export_command(run_file, tmp_path):
     assert 'expected one of "xdmf", "lammps-dump", "csv", "vtk", got "pdb"' in bad.output
     missing = runner.invoke(app, ["export", str(tmp_path / "none.h5"), "--format", "xdmf"])
     assert missing.exit_code == 2
+
+
+CHANNEL = """
+[geometry]
+kind = "hex-channel"
+beads = 9
+[solver]
+dt = 1e-7
+duration = 1e-4
+output_every = 200
+[output]
+contacts = true
+xdmf = false
+"""
+
+
+@pytest.fixture(scope="module")
+def contact_run(tmp_path_factory):
+    path = tmp_path_factory.mktemp("contacts") / "net.h5"
+    cfg = load_config(text=CHANNEL)
+    write_run(path, cfg, simulate(cfg))
+    return path
+
+
+def _ints(element):
+    return np.array(element.text.split(), dtype=np.int64) if element.text else np.zeros(0, int)
+
+
+def test_vtk_force_chains_and_pvd_times(contact_run, tmp_path):
+    from granchan.io.contacts import read_contacts
+
+    run, frames = read_run(contact_run), read_contacts(contact_run)
+    n = len(run.radius)
+    files = export_run(contact_run, "vtk", tmp_path / "vtk")
+    pvd = ET.parse(files[-1]).getroot()
+    datasets = pvd.find("Collection").findall("DataSet")
+    np.testing.assert_array_equal([float(d.get("timestep")) for d in datasets], run.time)
+    k = len(run.time) - 1
+    rows = frames.frame(k)
+    assert rows.stop > rows.start                          # the wave is in the channel
+    piece = ET.parse(tmp_path / "vtk" / datasets[k].get("file")).getroot().find(".//Piece")
+    assert int(piece.get("NumberOfLines")) == rows.stop - rows.start
+    lines = piece.find("Lines")
+    connectivity = _ints(lines.find("DataArray[@Name='connectivity']"))
+    np.testing.assert_array_equal(connectivity.reshape(-1, 2), frames.pair[rows])
+    cell = piece.find("CellData")
+    force = np.array(cell.find("DataArray[@Name='normal_force']").text.split(), float)
+    assert len(force) == n + rows.stop - rows.start      # vertices first, then lines
+    np.testing.assert_array_equal(force[n:], frames.normal_force[rows])
+    np.testing.assert_array_equal(force[:n], 0.0)
+    legacy = (tmp_path / "vtk" / f"net_{k:05d}.vtk").read_text().splitlines()
+    assert f"LINES {rows.stop - rows.start} {3 * (rows.stop - rows.start)}" in legacy
+    assert f"CELL_DATA {n + rows.stop - rows.start}" in legacy
+
+
+def test_lammps_dump_local_matches_the_contacts(contact_run, tmp_path):
+    from granchan.io.contacts import read_contacts
+
+    frames = read_contacts(contact_run)
+    dump, local = export_run(contact_run, "lammps-dump", tmp_path / "net.dump")
+    assert local.name == "net.contacts.dump"
+    text = local.read_text().splitlines()
+    assert text.count("ITEM: ENTRIES index id1 id2 fn ft overlap") == len(frames)
+    counts = [int(text[i + 1]) for i, line in enumerate(text) if line == "ITEM: NUMBER OF ENTRIES"]
+    np.testing.assert_array_equal(counts, np.diff(frames.offset))
+    last = text.index("ITEM: ENTRIES index id1 id2 fn ft overlap", len(text) - counts[-1] - 2)
+    table = np.array([line.split() for line in text[last + 1:]], float)
+    rows = frames.frame(len(frames) - 1)
+    np.testing.assert_array_equal(table[:, 1:3] - 1, frames.pair[rows])
+    np.testing.assert_array_equal(table[:, 3], frames.normal_force[rows])

@@ -16,7 +16,18 @@
 - ``csv``: one row per particle and saved state: ``time, particle, material,
   x, y, vx, vy, angle, omega, radius, mass`` (SI units).
 - ``vtk``: legacy VTK PolyData files, one per saved state,
-  ``STEM_00000.vtk`` ..., which ParaView and VisIt open as a time series.
+  ``STEM_00000.vtk`` ..., which ParaView and VisIt open as a time series;
+  beside them ``STEM.pvd``, a ParaView collection that gives each frame its
+  time, over the same frames as XML PolyData (``STEM_00000.vtp`` ...).
+
+Force networks: a run made with ``output.contacts = true`` (/contacts,
+:mod:`granchan.io.contacts`) adds its contacts to the ``vtk`` frames as line
+cells between the two beads' centres (force chains), with the cell data
+normal_force, tangential_force [N] and overlap [m] (0 on the particles'
+vertex cells; ``contact`` is 1 on a line, 0 on a vertex), and the
+``lammps-dump`` export writes ``STEM.contacts.dump`` beside the dump: the
+same frames in LAMMPS's ``dump local`` layout, ``ITEM: ENTRIES index id1 id2
+fn ft overlap`` (ids as in the atom dump), which OVITO loads as bonds.
 
 Units are SI throughout: m, m/s, rad, rad/s, kg; time in s (LAMMPS TIMESTEP is
 the RK4 step number).
@@ -33,7 +44,8 @@ import numpy as np
 
 from granchan.errors import ConfigError, InputError
 from granchan.io.runfile import read_run
-from granchan.io.atomic import write_text
+from granchan.io.atomic import atomic_path, write_text
+from granchan.io.contacts import read_contacts
 
 FORMATS = ("xdmf", "lammps-dump", "csv", "vtk")
 
@@ -57,19 +69,32 @@ def export_run(run_path: str | Path, fmt: str, output: str | Path | None = None,
     run = read_run(run_path)
     frames = range(0, len(run.time), every)
     names, index = _materials(run_path, len(run.radius))
+    contacts = _contacts(run_path)
     if fmt == "vtk":
+        from granchan.io.vtk import write_vtk_series
+
         folder = Path(output) if output is not None else run_path.with_name(
             f"{run_path.stem}-vtk")
-        folder.mkdir(parents=True, exist_ok=True)
-        return [_write_vtk(folder / f"{run_path.stem}_{k:05d}.vtk", run, t, index)
-                for k, t in enumerate(frames)]
+        return write_vtk_series(folder, run_path.stem, run, frames, index, contacts)
     suffix = {"lammps-dump": ".dump", "csv": ".csv"}[fmt]
     path = Path(output) if output is not None else run_path.with_suffix(suffix)
     path.parent.mkdir(parents=True, exist_ok=True)
     writer = _write_lammps if fmt == "lammps-dump" else _write_csv
-    with open(path, "w", encoding="utf-8", newline="\n") as out:
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as out:
         writer(out, run, frames, index, names)
+    if fmt == "lammps-dump" and contacts is not None:
+        local = path.with_name(f"{path.stem}.contacts.dump")
+        with atomic_path(local) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as out:
+            _write_lammps_local(out, run, frames, contacts)
+        return [path, local]
     return [path]
+
+
+def _contacts(run_path: Path):
+    """The run's contact frames (granchan.io.contacts), or None if it saved none."""
+    with h5py.File(run_path, "r") as f:
+        saved = "contacts/offset" in f
+    return read_contacts(run_path) if saved else None
 
 
 def _materials(run_path: Path, n: int) -> tuple[tuple, np.ndarray]:
@@ -184,6 +209,28 @@ def _write_lammps(out, run, frames, index, names) -> None:
         np.savetxt(out, table, fmt=["%d", "%d"] + ["%.17g"] * 9)
 
 
+def _write_lammps_local(out, run, frames, contacts) -> None:
+    """The contact lists of ``frames`` in LAMMPS's ``dump local`` layout."""
+    dt = float(run.attrs.get("dt", 0.0)) or 1.0
+    reach = float(run.radius.max())
+    for t in frames:
+        rows = contacts.frame(t)
+        pos = run.position[t]
+        low, high = pos.min(axis=0) - reach, pos.max(axis=0) + reach
+        count = rows.stop - rows.start
+        out.write(f"ITEM: TIMESTEP\n{int(round(run.time[t] / dt))}\n")
+        out.write(f"ITEM: NUMBER OF ENTRIES\n{count}\n")
+        out.write("ITEM: BOX BOUNDS ff ff ff\n")
+        out.write(f"{low[0]:.17g} {high[0]:.17g}\n{low[1]:.17g} {high[1]:.17g}\n")
+        out.write(f"{-reach:.17g} {reach:.17g}\n")
+        out.write("ITEM: ENTRIES index id1 id2 fn ft overlap\n")
+        pair = contacts.pair[rows]
+        table = np.column_stack([np.arange(1, count + 1), pair[:, 0] + 1, pair[:, 1] + 1,
+                                 contacts.normal_force[rows], contacts.tangential_force[rows],
+                                 contacts.overlap[rows]])
+        np.savetxt(out, table, fmt=["%d", "%d", "%d"] + ["%.17g"] * 3)
+
+
 def _write_csv(out, run, frames, index, names) -> None:
     out.write("time,particle,material,x,y,vx,vy,angle,omega,radius,mass\n")
     n = len(run.radius)
@@ -194,24 +241,3 @@ def _write_csv(out, run, frames, index, names) -> None:
             out.write(f"{run.time[t]:.17g},{p},{material[p]},{pos[p, 0]:.17g},{pos[p, 1]:.17g},"
                       f"{vel[p, 0]:.17g},{vel[p, 1]:.17g},{run.angle[t, p]:.17g},"
                       f"{run.omega[t, p]:.17g},{run.radius[p]:.17g},{run.mass[p]:.17g}\n")
-
-
-def _write_vtk(path: Path, run, t: int, index) -> Path:
-    n = len(run.radius)
-    pos, vel = run.position[t], run.velocity[t]
-    lines = ["# vtk DataFile Version 3.0",
-             f"granchan {run.attrs.get('name', '')} t = {run.time[t]:.17g} s",
-             "ASCII", "DATASET POLYDATA", f"POINTS {n} double"]
-    lines += [f"{x:.17g} {y:.17g} 0" for x, y in pos]
-    lines.append(f"VERTICES {n} {2 * n}")
-    lines += [f"1 {p}" for p in range(n)]
-    lines.append(f"POINT_DATA {n}")
-    for name, values, kind in (("radius", run.radius, "double"), ("mass", run.mass, "double"),
-                               ("omega", run.omega[t], "double"),
-                               ("angle", run.angle[t], "double"), ("material", index, "int")):
-        lines += [f"SCALARS {name} {kind} 1", "LOOKUP_TABLE default"]
-        lines += [f"{v:.17g}" if kind == "double" else str(int(v)) for v in values]
-    lines.append("VECTORS velocity double")
-    lines += [f"{vx:.17g} {vy:.17g} 0" for vx, vy in vel]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return path

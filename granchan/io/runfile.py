@@ -19,6 +19,8 @@ Schema (version 1; docs/runfile.md has the full table):
     /sensors/time (Ts,), /sensors/particle (S,) 0-based, /sensors/bead (S,),
     /sensors/force (Ts, S) [N]
     /energy/<term> (Ts,) [J]   attrs: initial_energy, closure_error
+    /contacts/{offset (T+1,), pair (C, 2), normal_force, tangential_force, overlap (C,)}
+                            only with output.contacts = true (granchan.io.contacts)
 
 Particle 0 is the striker. Every dataset carries a ``units`` attribute. The
 file is written under a temporary name in the same folder and renamed when
@@ -122,6 +124,9 @@ def write_run(path: str | Path, config: Config, result, extra_attrs: dict | None
                 put(f"energy/{term}", result.energy[term], "J")
             f["energy"].attrs["initial_energy"] = result.initial_energy
             f["energy"].attrs["closure_error"] = result.closure_error
+            if result.extras.get("contacts") is not None:  # output.contacts (io/contacts.py)
+                from granchan.io.contacts import write_contacts
+                write_contacts(f, result.extras["contacts"], put)
     if config.resolved.get("output", {}).get("xdmf", True):
         from granchan.io.export import write_xdmf  # export reads run files: import it late
         write_xdmf(path)  # RUN.xdmf beside RUN.h5, for ParaView (docs/geometries.md)

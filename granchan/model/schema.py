@@ -196,6 +196,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "output": {
         "path": Key("str", "runs/{name}.h5"),
         "xdmf": Key("bool", True, doc="write RUN.xdmf beside the run file (ParaView)"),
+        "contacts": Key("bool", False, doc="save each saved state's contact list with its "
+                        "forces (/contacts; docs/runfile.md)"),
     },
 }
 
