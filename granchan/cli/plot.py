@@ -1,4 +1,5 @@
-"""``granchan plot FIG...`` (the paper's figures) and ``granchan animate RUN.h5``."""
+"""``granchan plot FIG...`` (the paper's figures), ``granchan plot RUN.h5 ...`` (plots of
+one's own runs, granchan.figures.user) and ``granchan animate RUN.h5``."""
 
 from __future__ import annotations
 
@@ -20,8 +21,13 @@ def _jobs(jobs: int | None) -> int:
 @app.command("plot")
 @friendly
 def plot_cli(
-    figures: list[str] = typer.Argument(None, help="fig3 ... fig13, or all."),
-    output: Path = typer.Option(Path("figures"), "-o", "--output", help="Folder for the images."),
+    figures: list[str] = typer.Argument(None, help="fig3 ... fig13, or all; or run files "
+                                        "(RUN.h5 ...) to plot one's own runs."),
+    output: Path = typer.Option(None, "-o", "--output", help="Folder for the images "
+                                "(default: figures/; for run files RUN-plots/ beside the "
+                                "first)."),
+    only: str = typer.Option(None, "--only", help="Run files: which plots, from "
+                             "traces,map,peaks,energy (default: all)."),
     fmt: str = typer.Option("png", "--format", help="png, pdf or svg."),
     cache: Path = typer.Option(None, "--cache", help="Run cache folder (default .cache/runs)."),
     set_: list[str] = typer.Option([], "--set", help="Override a key in every config the "
@@ -35,9 +41,10 @@ def plot_cli(
     list_: bool = typer.Option(False, "--list", help="List the figures and exit."),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="No progress bar or summary."),
 ):
-    """Draw the paper's figures from cached (or freshly simulated) runs."""
+    """Draw the paper's figures from cached runs, or plots of your own run files."""
     from granchan.batch.cache import DEFAULT_CACHE_DIR, RunCache
-    from granchan.figures import FIGURES, FORMATS, figure_runs, make_figures, resolve_names
+    from granchan.figures import FIGURES, figure_runs, make_figures, resolve_names
+    from granchan.figures.result import FORMATS
 
     if list_:
         table = Table(show_header=True, header_style="bold", box=None)
@@ -49,9 +56,19 @@ def plot_cli(
         out.print(table)
         return
     if not figures:
-        raise InputError("name a figure (fig3 ... fig13) or all; granchan plot --list shows them")
+        raise InputError("name a figure (fig3 ... fig13) or all, or give run files (RUN.h5); "
+                         "granchan plot --list shows the figures")
     if fmt not in FORMATS:
         raise InputError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    run_files = [name for name in figures if _is_run_file(name)]
+    if run_files:
+        if len(run_files) != len(figures):
+            raise InputError("give either figure names or run files, not both: "
+                             + ", ".join(n for n in figures if n not in run_files))
+        return _plot_runs([Path(p) for p in run_files], output, only, fmt, quiet)
+    if only is not None:
+        raise InputError("--only: only for run files (RUN.h5); a paper figure is drawn whole")
+    output = output if output is not None else Path("figures")
     names = resolve_names(figures)
     run_cache = RunCache(cache if cache is not None else DEFAULT_CACHE_DIR, jobs=_jobs(jobs),
                          progress=not quiet, console=console)
@@ -76,6 +93,25 @@ def plot_cli(
     if not quiet:
         out.print(f"{len(results)} figure(s) in {time.perf_counter() - start:.1f} s; runs: "
                   f"{run_cache.simulated} simulated, {run_cache.reused} from {run_cache.directory}")
+
+
+def _is_run_file(name: str) -> bool:
+    """A run file, not a figure name: an existing file, or a name ending in .h5/.hdf5."""
+    return name.lower().endswith((".h5", ".hdf5")) or Path(name).is_file()
+
+
+def _plot_runs(paths: list[Path], output: Path | None, only: str | None, fmt: str,
+               quiet: bool) -> None:
+    from granchan.figures.user import parse_only, plot_runs, run_labels
+    from granchan.io.runfile import read_run
+
+    names = parse_only(only)
+    runs = {label: read_run(path) for label, path in zip(run_labels(paths), paths)}
+    folder = output if output is not None else paths[0].with_name(f"{paths[0].stem}-plots")
+    for result in plot_runs(runs, names).values():
+        path = result.save(folder, fmt)
+        if not quiet:
+            out.print(f"wrote {path}")
 
 
 @app.command("animate")
