@@ -21,6 +21,9 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # click's plain help wraps every description to the terminal width; rich's
+    # tables cut long tokens (section.key[=initial][:lo:hi]) at 80 columns
+    rich_markup_mode=None,
 )
 
 console = Console(stderr=True)
@@ -46,13 +49,17 @@ def friendly(command):
     return wrapper
 
 
-@app.callback()
-def _root(version: bool = typer.Option(False, "--version", help="Print the version and exit.",
+@app.callback(invoke_without_command=True)
+def _root(ctx: typer.Context,
+          version: bool = typer.Option(False, "--version", help="Print the version and exit.",
                                        is_eager=True)):
     if version:
         from granchan import __version__
         typer.echo(f"granchan {__version__}")
         raise typer.Exit(0)
+    if ctx.invoked_subcommand is None:
+        typer.echo(ctx.get_help())
+        raise typer.Exit(2)
 
 
 def main():  # console-script entry point

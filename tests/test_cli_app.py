@@ -1,0 +1,36 @@
+"""The shared CLI application (granchan/cli/_app.py): --version, bare invocation, help width."""
+
+import pytest
+from typer.testing import CliRunner
+
+from granchan import __version__
+from granchan.cli import app
+
+runner = CliRunner()
+COMMANDS = ("run", "sweep", "export", "fit", "synth", "waves", "energy", "plot", "animate")
+
+
+def test_version():
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0
+    assert result.stdout.strip() == f"granchan {__version__}"
+
+
+def test_no_command_shows_the_commands_and_fails():
+    result = runner.invoke(app, [])
+    assert result.exit_code == 2
+    assert "Commands:" in result.output and "plot" in result.output
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_is_readable_at_80_columns(command):
+    result = runner.invoke(app, [command, "--help"], terminal_width=80, env={"COLUMNS": "80"})
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    assert max(len(line) for line in lines) <= 80
+    assert "…" not in result.stdout              # rich's cut mark: nothing is cut
+
+
+def test_fit_param_help_is_whole():
+    result = runner.invoke(app, ["fit", "--help"], terminal_width=80, env={"COLUMNS": "80"})
+    assert "section.key[=initial][:lo:hi]" in result.stdout
