@@ -119,3 +119,22 @@ def test_missing_config_file(tmp_path):
     result = runner.invoke(app, ["run", str(tmp_path / "nope.toml")])
     assert result.exit_code == 2
     assert "nope.toml: no such config file" in result.stderr
+
+
+def test_a_bad_set_value_is_blamed_on_set_not_the_file(tmp_path):
+    path = tmp_path / "base.toml"
+    path.write_text("[striker]\nvelocity = 1.0\n")
+    with pytest.raises(ConfigError) as info:
+        load_config(path, ["striker.velocity=fast"])
+    assert str(info.value) == '--set striker.velocity: expected a number, got "fast"'
+    with pytest.raises(ConfigError, match=r"^.*base.toml: striker.velocity: expected a number"):
+        path.write_text('[striker]\nvelocity = "fast"\n')
+        load_config(path)
+
+
+def test_a_striker_moving_away_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match=r"^--set striker.velocity: expected a speed >= 0 "
+                                          r"\[m/s\] towards the packing, got -1 \(the striker "
+                                          "would move away"):
+        load_config(text="", overrides=["striker.velocity=-1"])
+    assert load_config(text="[striker]\nvelocity = 0.0\n").striker.velocity == 0.0

@@ -174,9 +174,11 @@ def parse_override(item: str, source: str = "--set") -> tuple[str, Any]:
     return key, parsed
 
 
-def _apply_overrides(raw: dict, overrides, source: str) -> None:
+def _apply_overrides(raw: dict, overrides, source: str) -> set:
+    """Apply ``--set`` overrides to ``raw``; returns the (section, key) pairs they set."""
     items = overrides.items() if isinstance(overrides, Mapping) else (
         parse_override(o) for o in overrides)
+    applied = set()
     for key, value in items:
         section, _, name = key.partition(".")
         if section not in SCHEMA:
@@ -192,6 +194,8 @@ def _apply_overrides(raw: dict, overrides, source: str) -> None:
         if not isinstance(raw[section], dict):
             raise ConfigError(f"{source}: {section}: expected a table")
         raw[section][name] = value
+        applied.add((section, name))
+    return applied
 
 
 def _override_material(raw: dict, key: str, name: str, value, source: str) -> None:
@@ -264,7 +268,7 @@ def _build(raw: dict, source: str, name: str, overrides) -> Config:
     raw = {k: (dict(v) if isinstance(v, dict) else v) for k, v in raw.items()}
     if isinstance(raw.get("material"), list):
         _material_array(raw, source)
-    _apply_overrides(raw, overrides, source)
+    overridden = _apply_overrides(raw, overrides, source)
     resolved: dict[str, dict[str, Any]] = {}
     for section in raw:
         if section not in SCHEMA:
@@ -284,7 +288,9 @@ def _build(raw: dict, source: str, name: str, overrides) -> Config:
                                   + ", ".join(keys))
         resolved[section] = {}
         for key, spec in keys.items():
-            where = f"{source}: {section}.{key}"
+            # a bad value from --set is blamed on --set, not on the file it overrides
+            where = (f"--set {section}.{key}" if (section, key) in overridden
+                     else f"{source}: {section}.{key}")
             if key in given:
                 value = _check(given[key], spec, where)
             else:
@@ -292,8 +298,20 @@ def _build(raw: dict, source: str, name: str, overrides) -> Config:
                 if isinstance(value, list):
                     value = list(value)
             resolved[section][key] = value
+    _check_striker(resolved, overridden, source)
     _check_relations(resolved, raw, source)
     return Config(name=name, source=source, resolved=resolved, raw=raw)
+
+
+def _check_striker(resolved: dict, overridden: set, source: str) -> None:
+    """A striker moving away from the packing would never hit it: refuse a negative speed."""
+    speed = resolved["striker"]["velocity"]
+    if speed is not None and speed < 0.0:
+        where = ("--set striker.velocity" if ("striker", "velocity") in overridden
+                 else f"{source}: striker.velocity")
+        raise ConfigError(f"{where}: expected a speed >= 0 [m/s] towards the packing, got "
+                          f"{speed:g} (the striker would move away and never hit it; "
+                          "striker.angle_degrees sets the direction)")
 
 
 def _check_relations(resolved: dict, raw: dict, source: str) -> None:
