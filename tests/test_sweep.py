@@ -212,3 +212,15 @@ def test_ctrl_c_stops_cleanly_and_the_sweep_resumes(tmp_path):
     resumed = run_sweep(CONFIG, vary, overrides=SHORT, output_dir=tmp_path, workers=1)
     assert all(p.ok for p in resumed.points)
     assert sum(p.status == "resumed" for p in resumed.points) >= statuses.count("complete")
+
+
+def test_grid_values_and_names_keep_the_grid_digits():
+    axis = parse_vary("striker.velocity=0.5:2:8")      # step 0.2142857...
+    assert axis.values == (0.5, 0.714, 0.929, 1.143, 1.357, 1.571, 1.786, 2.0)
+    name = point_file_name("hex121", 5, {"striker.velocity": axis.values[5]})
+    assert name == "hex121_0005_velocity=1.571.h5"
+    fine = parse_vary("contact.friction=0.001:0.002:3")
+    assert fine.values == (0.001, 0.0015, 0.002)
+    # three significant digits of the step: distinct values stay distinct
+    dense = parse_vary("striker.velocity=1:1.001:11")
+    assert len(set(dense.values)) == 11

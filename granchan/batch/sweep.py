@@ -7,7 +7,8 @@
 is ``granchan sweep``. Each ``--vary`` axis is ``section.key=v1,v2,...``
 (TOML values, as ``--set`` takes them; a list value such as ``[1, 4]``
 stays whole) or ``section.key=lo:hi:n`` (n values from lo to hi, numpy
-linspace; whole numbers when lo, hi and every value are whole). The points
+linspace, rounded to the digits of lo and hi and three significant digits
+of the step; whole numbers when lo, hi and every value are whole). The points
 are the Cartesian product of the axes, the first axis varying slowest, or,
 with ``zip_=True``, the axes paired element by element (equal lengths).
 ``overrides`` (``--set``) apply to every point; a key may not be both set
@@ -48,6 +49,7 @@ import math
 import os
 import re
 from dataclasses import dataclass, field
+from decimal import Decimal
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -109,7 +111,7 @@ def parse_vary(text: str) -> Axis:
         count = _number(match.group(3), where)
         if not isinstance(count, int) or count < 1:
             raise ConfigError(f"{where}: lo:hi:n needs a whole number n >= 1, got {count}")
-        values = np.linspace(low, high, count).tolist()
+        values = _round_to_grid(np.linspace(low, high, count).tolist(), low, high)
         if isinstance(low, int) and isinstance(high, int) and \
                 all(float(v).is_integer() for v in values):
             values = [int(round(v)) for v in values]
@@ -118,6 +120,18 @@ def parse_vary(text: str) -> Axis:
     if not values:
         raise ConfigError(f"{where}: no values")
     return Axis(key, tuple(values))
+
+
+def _round_to_grid(values: list, low, high) -> list:
+    """lo:hi:n values rounded to the digits the grid has: those of lo and hi, and three
+    significant digits of the step (0.5:2:8 -> 0.5, 0.714, 0.929, ...), so that the values
+    simulated and the names of their run files agree and read cleanly."""
+    if len(values) < 2 or low == high:
+        return values
+    step = abs(high - low) / (len(values) - 1)
+    given = max(-Decimal(repr(float(v))).normalize().as_tuple().exponent for v in (low, high))
+    decimals = max(given, 2 - math.floor(math.log10(step)))
+    return [round(v, decimals) for v in values]
 
 
 def _split_values(spec: str, where: str) -> list:
