@@ -153,3 +153,13 @@ def test_first_peak_shifts_move_each_trials_first_sensor_onto_the_reference(writ
     no_times = read_measured(write("sensor,trial,peak_force_N\n1,1,3\n", "b.csv"))
     with pytest.raises(InputError, match="--align first-peak needs peak times"):
         first_peak_shifts(no_times, reference)
+
+
+def test_synthetic_data_is_labelled_by_its_header(write):
+    rows = "\n".join(f"1,1,{p}" for p in (250.0,))
+    synthetic = read_measured(write("# SYNTHETIC data (not a measurement), written by granchan "
+                                    "0.1 synth\nsensor,trial,peak_force_N\n" + rows + "\n",
+                                    "s.csv"))
+    measured = read_measured(write("# lab run 3\nsensor,trial,peak_force_N\n" + rows + "\n",
+                                   "m.csv"))
+    assert (synthetic.label, measured.label) == ("Synthetic", "Measured")

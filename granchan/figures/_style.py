@@ -77,11 +77,12 @@ def position_colors(count: int) -> list:
     return [cmap(0.85 * k / max(count - 1, 1)) for k in range(count)]
 
 
-def measured_errorbars(ax, stats) -> None:
+def measured_errorbars(ax, stats, label: str = "Measured") -> None:
     """Measured trial means with their standard deviations (``stats.position``,
-    ``.mean``, ``.std``), drawn the same way on every per-sensor figure."""
+    ``.mean``, ``.std``), drawn the same way on every per-sensor figure; ``label``:
+    what the data are (``Measured.label``: "Measured" or "Synthetic")."""
     ax.errorbar(stats.position, stats.mean, yerr=stats.std, fmt="o", color="black",
-                markersize=3, elinewidth=0.7, capsize=2, label="Measured")
+                markersize=3, elinewidth=0.7, capsize=2, label=label)
 
 
 def new_figure(height: float = HEIGHT, width: float = COLUMN_WIDTH) -> Figure:

@@ -52,7 +52,7 @@ def fig3(runs: Mapping, measured: Measured | None = None) -> FigureResult:
     ax.set_ylabel("Force [N]")
     ax.set_xlim(0.0, run.sensor_time[-1] * style.MS)
     ax.set_ylim(0.0, 1.6 * float(np.max(table.peak_force)))
-    note = "dotted: simulation; solid: measured" if measured is not None else \
+    note = f"dotted: simulation; solid: {measured.label.lower()}" if measured is not None else \
         f"sensor beads {table.bead[0]}, {table.bead[1]}, ..., {table.bead[-1]}"
     ax.text(0.02, 0.97, note, transform=ax.transAxes, va="top", fontsize=6.5)
 

@@ -66,7 +66,7 @@ def fig5(runs: Mapping, measured: Measured | None = None) -> FigureResult:
         traces = sorted(first_trial_traces(measured, count).items())
         for n, (k, (t, f)) in enumerate(traces):
             ax.plot(t * style.MS, k + f / division, color="black", linewidth=0.7,
-                    label="Measured" if n == 0 else None)
+                    label=measured.label if n == 0 else None)
     ax.set_xlim(0.0, time_limit * style.MS)
     ax.set_ylim(0.6, count + 1.2)
     ax.set_yticks(range(1, count + 1))
@@ -98,7 +98,7 @@ def fig6(runs: Mapping, measured: Measured | None = None) -> FigureResult:
     if measured is not None:
         measured.check_sensors(next(iter(runs.values())).sensor_force.shape[1])
         stats = peak_stats(measured, SENSOR_POSITIONS)
-        style.measured_errorbars(ax, stats)
+        style.measured_errorbars(ax, stats, measured.label)
         data["measured"] = dict(position=stats.position, peak_force=stats.mean, std=stats.std)
     ax.set_xlabel("Sensor position")
     ax.set_ylabel("Peak force [N]")
@@ -129,7 +129,7 @@ def fig7(runs: Mapping, measured: Measured | None = None) -> FigureResult:
     if measured is not None:
         first = next(iter(runs.values()))
         stats = speed_stats(measured, wave_table(first).position, SENSOR_POSITIONS)
-        style.measured_errorbars(ax, stats)
+        style.measured_errorbars(ax, stats, measured.label)
         data["measured"] = dict(position=stats.position, speed=stats.mean, std=stats.std)
     ax.set_xlabel("Sensor position")
     ax.set_ylabel("Wave speed [m/s]")

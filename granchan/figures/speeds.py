@@ -74,7 +74,7 @@ def fig8(runs: Mapping, measured: Measured | None = None) -> FigureResult:
                  if int(m - 0.5) in mean_peak and int(m + 0.5) in mean_peak]
         if pairs:
             force, speed = np.array(pairs).T
-            ax.plot(force, speed, **style.MEASURED_STYLE)
+            ax.plot(force, speed, **{**style.MEASURED_STYLE, "label": measured.label})
             data["measured"] = dict(force=force, speed=speed)
     ax.set_xscale("log")
     ax.set_yscale("log")

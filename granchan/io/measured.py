@@ -73,6 +73,13 @@ class Measured:
         return np.unique(self.sensor)
 
     @property
+    def label(self) -> str:
+        """What the file says it is, for legends: "Synthetic" when its header says SYNTHETIC
+        (``granchan synth`` writes that), else "Measured"."""
+        synthetic = any(c.strip().upper().startswith("SYNTHETIC") for c in self.comments)
+        return "Synthetic" if synthetic else "Measured"
+
+    @property
     def trials(self) -> np.ndarray:
         return np.unique(self.trial)
 
