@@ -121,3 +121,11 @@ def test_report_command_fails_in_one_line(tmp_path, capsys):
                  "-q", "--set", "contact.frction=1"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and err.startswith("granchan: error:") and "\n" not in err
+
+
+def test_report_text_does_not_change_with_the_checkout(cache, tmp_path):
+    """`make figures` must leave a fresh clone clean: no code digest, and docs/model.md cited."""
+    path = write_report(tmp_path / "R.md", cache, overrides=SMALL, at=AT, choices=CHOICES[:1])
+    text = path.read_text()
+    assert "digest" not in text
+    assert "docs/model.md" in text and " MODEL.md" not in text

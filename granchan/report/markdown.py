@@ -13,7 +13,6 @@ import math
 from typing import Mapping, Sequence
 
 from granchan import __version__
-from granchan.batch.cache import code_digest
 from granchan.report.study import (ENERGY_KEYS, EXPONENT_KEYS, NEGLIGIBLE, NUMBERS, PAPER_NUMBERS,
                              SHARE_TIME, STUDY_SAMPLING, Headline, Study, setting_name, verdict)
 
@@ -133,7 +132,7 @@ def render_study(study: Study, head: Headline) -> list[str]:
     choices = study.choices
     paper_row = study.values[tuple(False for _ in choices)]
     lines = ["## The open choices", "",
-             "MODEL.md lists model details the paper's text leaves open. Each is a config "
+             "docs/model.md (Contact laws) lists model details the paper's text leaves open. Each is a config "
              "switch; the table gives the paper's reading (granchan's default) and the "
              "alternative studied.", ""]
     lines += _table(["choice (`contact.`)", "what it decides", "paper reading (default)",
@@ -290,8 +289,10 @@ def render(head: Headline, study: Study | None) -> str:
              "J. Yang and M. Sutton, *Nonlinear wave propagation in a hexagonally packed "
              "granular channel under rotational dynamics*, Int. J. Solids Struct. (2015), "
              "doi:10.1016/j.ijsolstr.2015.07.017.", "",
-             f"Written by `make report` (`python -m granchan.report`), granchan {__version__}, "
-             f"simulation code digest `{code_digest()[:12]}`. Every granchan value is measured "
+             # nothing here may change with the checkout (a code digest would): `make
+             # figures` must leave a fresh clone's committed REPORT.md as it was
+             f"Written by `make report` (`python -m granchan.report`), granchan {__version__}. "
+             "Every granchan value is measured "
              "from a simulation made for this report (through the run cache); only the "
              "'paper' column is taken from the paper's text. The figures are in this folder "
              "(`make figures`; `granchan plot --list`).", ""]
