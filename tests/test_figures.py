@@ -273,3 +273,67 @@ def test_cache_parallel_runs_match_serial(tmp_path):
     serial = RunCache(tmp_path / "serial", jobs=1, progress=False).ensure(configs)
     for a, b in zip(parallel, serial):
         np.testing.assert_array_equal(read_run(a).sensor_force, read_run(b).sensor_force)
+
+
+# --------------------------------------------------------------------------
+# Readability: keys, labels and markers (issue 14)
+# --------------------------------------------------------------------------
+def _render(result):
+    import io
+
+    result.figure.savefig(io.BytesIO(), format="png", dpi=50)
+    return result.figure
+
+
+def test_fig3_has_a_sensor_key_and_leaves_the_free_end_unjoined(cache):
+    # 13 beads: the sensors 1, 4, ..., 13 end on the free-end bead
+    result = make_figures(["fig3"], cache, ("geometry.beads=13",) + SMALL[1:])["fig3"]
+    fig = _render(result)
+    bars = [ax for ax in fig.axes if ax.get_ylabel() == "Sensor bead"]
+    assert len(bars) == 1
+    ticks = [t.get_text() for t in bars[0].get_yticklabels()]
+    beads = [str(b) for b in result.data["bead"]]
+    assert beads[-1] == "13"
+    assert ticks[0] == beads[0] and ticks[-1] == beads[-1] and set(ticks) <= set(beads)
+    (main,) = [ax for ax in fig.axes if ax.get_xlabel() == "Time [ms]"]
+    (inset,) = main.child_axes
+    joined = [line for line in inset.get_lines() if line.get_linestyle() == "--"]
+    count = len(result.data["peak_force"])
+    assert len(joined) == 1 and len(joined[0].get_xdata()) == count - 1
+
+
+def test_fig7_names_the_intervals(drawn):
+    (ax,) = drawn["fig7"].figure.axes
+    assert "interval" in ax.get_xlabel().lower()
+    labels = [t.get_text() for t in ax.get_xticklabels()]
+    assert labels[:2] == ["1-2", "2-3"]
+    np.testing.assert_array_equal(ax.get_xticks()[:2], [1.5, 2.5])
+
+
+def test_fig8_speeds_differ_by_marker_and_read_on_white(drawn):
+    from matplotlib.colors import to_rgb
+
+    (ax,) = drawn["fig8"].figure.axes
+    points = [line for line in ax.get_lines() if line.get_linestyle() == "None"]
+    markers = [line.get_marker() for line in points]
+    assert len(points) == 5 and len(set(markers)) == 5
+    for line in points:   # relative luminance well below white's 1.0 (WCAG: contrast >= 3:1)
+        r, g, b = (c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+                   for c in to_rgb(line.get_color()))
+        assert 1.05 / (0.2126 * r + 0.7152 * g + 0.0722 * b + 0.05) >= 3.0
+
+
+def test_fig11_legend_stays_off_the_axes(drawn):
+    fig = _render(drawn["fig11"])
+    (ax,) = fig.axes
+    legend = ax.get_legend()
+    assert legend.get_window_extent().y0 >= ax.get_window_extent().y1 - 1
+
+
+def test_fig13_keys_colour_and_line_style_under_their_own_titles(drawn):
+    (ax,) = drawn["fig13"].figure.axes
+    legends = [a for a in ax.get_children() if type(a).__name__ == "Legend"]
+    titles = sorted(legend.get_title().get_text() for legend in legends)
+    assert titles == ["Energy", "Striker speed"]
+    speeds = next(lg for lg in legends if lg.get_title().get_text() == "Striker speed")
+    assert all("m/s" in t.get_text() for t in speeds.get_texts())

@@ -66,9 +66,15 @@ MJ = 1e3  # J -> mJ
 
 
 def speed_colors(count: int) -> list:
-    """``count`` colours along a perceptually ordered map (slow striker dark)."""
-    cmap = matplotlib.colormaps["viridis"]
-    return [cmap(0.9 * k / max(count - 1, 1)) for k in range(count)]
+    """``count`` colours along a perceptually ordered map (slow striker dark). The map stops
+    at 0.6 of plasma, where its colours still have a contrast of 3:1 on white (WCAG's
+    floor for graphics); its paler end would leave the fastest striker hard to see."""
+    cmap = matplotlib.colormaps["plasma"]
+    return [cmap(0.6 * k / max(count - 1, 1)) for k in range(count)]
+
+
+# One marker per striker speed (Fig 8), so the speeds differ without colour.
+SPEED_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 
 
 def position_colors(count: int) -> list:

@@ -12,6 +12,8 @@ from __future__ import annotations
 from typing import Mapping
 
 import numpy as np
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import BoundaryNorm, ListedColormap
 
 from granchan.analysis import energy_series, wave_table
 from granchan.figures import _style as style
@@ -56,8 +58,20 @@ def fig3(runs: Mapping, measured: Measured | None = None) -> FigureResult:
         f"sensor beads {table.bead[0]}, {table.bead[1]}, ..., {table.bead[-1]}"
     ax.text(0.02, 0.97, note, transform=ax.transAxes, va="top", fontsize=6.5)
 
-    inset = ax.inset_axes([0.58, 0.67, 0.39, 0.29])
-    inset.plot(position, table.peak_force, "o--", color="0.3", markersize=2.0, linewidth=0.7)
+    _sensor_key(fig, ax, table.bead, style.position_colors(count))
+
+    inset = ax.inset_axes([0.52, 0.67, 0.45, 0.29])
+    # the last sensor is the free-end bead: with no bead behind it, it is not a
+    # point of the same curve (its force is the end's reflection), so it is not joined
+    free_end = int(table.bead[-1]) == len(run.radius) - 1
+    joined = count - 1 if free_end else count
+    inset.plot(position[:joined], table.peak_force[:joined], "o--", color="0.3",
+               markersize=2.0, linewidth=0.7)
+    if free_end:
+        inset.plot(position[-1], table.peak_force[-1], "o", color="0.3", markersize=2.4,
+                   markerfacecolor="none", markeredgewidth=0.6)
+        inset.annotate("free end", (position[-1], table.peak_force[-1]), xytext=(-3, 2),
+                       textcoords="offset points", ha="right", fontsize=5)
     if measured is not None:
         stats = peak_stats(measured)
         inset.errorbar(stats.position, stats.mean, yerr=stats.std, fmt="s", color="black",
@@ -68,6 +82,20 @@ def fig3(runs: Mapping, measured: Measured | None = None) -> FigureResult:
     data = dict(time=time, force=force, bead=table.bead, position=position,
                 peak_force=table.peak_force, peak_time=table.peak_time)
     return FigureResult("fig3", fig, data)
+
+
+def _sensor_key(fig, ax, beads, colors) -> None:
+    """A colour bar naming the sensor bead of each trace colour."""
+    count = len(beads)
+    mappable = ScalarMappable(BoundaryNorm(np.arange(0.5, count + 1.5), count),
+                              ListedColormap(colors))
+    bar = fig.colorbar(mappable, ax=ax, pad=0.01, fraction=0.04, aspect=30)
+    step = max(1, count // 5)
+    ticks = [k for k in range(1, count + 1, step) if count - k >= step / 2] + [count]
+    bar.set_ticks(ticks, labels=[str(int(beads[k - 1])) for k in ticks])
+    bar.ax.minorticks_off()
+    bar.ax.tick_params(labelsize=6, length=1.5)
+    bar.set_label("Sensor bead", fontsize=7, labelpad=1)
 
 
 @style.styled

@@ -131,9 +131,12 @@ def fig7(runs: Mapping, measured: Measured | None = None) -> FigureResult:
         stats = speed_stats(measured, wave_table(first).position, SENSOR_POSITIONS)
         style.measured_errorbars(ax, stats, measured.label)
         data["measured"] = dict(position=stats.position, speed=stats.mean, std=stats.std)
-    ax.set_xlabel("Sensor position")
+    # each speed belongs to the interval between two sensors: ticks name the pair
+    ax.set_xlabel("Sensor interval (between positions k and k+1)")
     ax.set_ylabel("Wave speed [m/s]")
-    ax.set_xticks(range(1, SENSOR_POSITIONS + 1))
+    ax.set_xticks(np.arange(1, SENSOR_POSITIONS) + 0.5,
+                  [f"{k}-{k + 1}" for k in range(1, SENSOR_POSITIONS)])
+    ax.tick_params(axis="x", labelsize=6)
     ax.set_xlim(1.0, SENSOR_POSITIONS)
     ax.legend()
     return FigureResult("fig7", fig, data)

@@ -88,8 +88,11 @@ def fig11(runs: Mapping, measured: Measured | None = None) -> FigureResult:
     if min(run.sensor_time[-1] for run in runs.values()) >= SHARE_TIME:
         comparison = compare_energy([runs[k] for k in labels], labels, at=SHARE_TIME)
         data["drops"] = {d["variant"]: d["translational"] for d in comparison.differences}
-        ax.axvline(SHARE_TIME * style.MS, color="0.6", linewidth=0.5, linestyle=(0, (2, 2)))
+        ax.axvline(SHARE_TIME * style.MS, color="0.25", linewidth=0.6, linestyle=(0, (2, 2)))
+        ax.annotate("1 ms", (SHARE_TIME * style.MS, 0.0), xycoords=("data", "axes fraction"),
+                    xytext=(2, 2), textcoords="offset points", va="bottom", fontsize=6.5)
         notes = [f"{label}: translational energy {100 * drop:.1f}% of E0 below the previous "
                  f"variant at 1 ms" for label, drop in data["drops"].items()]
-    ax.legend()
+    # above the axes: inside, the legend would cover the shaded share
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2)
     return FigureResult("fig11", fig, data, notes)

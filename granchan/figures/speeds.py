@@ -50,17 +50,20 @@ def fig8(runs: Mapping, measured: Measured | None = None) -> FigureResult:
     fig = style.new_figure(2.8)
     ax = fig.add_subplot()
     data, notes = {}, []
-    for (label, run), color in zip(runs.items(), style.speed_colors(len(runs))):
+    for n, ((label, run), color) in enumerate(zip(runs.items(),
+                                                   style.speed_colors(len(runs)))):
         force, speed = fig8_points(run)
         fit = power_law_fit(force, speed)
         data[label] = dict(force=force, speed=speed, exponent=fit.exponent,
                            exponent_stderr=fit.exponent_stderr, coefficient=fit.coefficient)
         usable = np.isfinite(force) & np.isfinite(speed)
         line = np.geomspace(np.min(force[usable]), np.max(force[usable]), 50)
-        ax.plot(force, speed, "o", color=color, markersize=2.8, markerfacecolor="none",
+        marker = style.SPEED_MARKERS[n % len(style.SPEED_MARKERS)]
+        ax.plot(force, speed, marker, color=color, markersize=3.0, markerfacecolor="none",
                 markeredgewidth=0.7)
-        ax.plot(line, fit(line), "-", color=color, linewidth=0.9,
-                label=f"{label}: $n$ = {fit.exponent:.4f}")
+        # the legend shows each speed's marker on its fit line
+        ax.plot(line, fit(line), "-", color=color, linewidth=0.9, marker=marker, markevery=[],
+                markerfacecolor="none", label=f"{label}: $n$ = {fit.exponent:.4f}")
         notes.append(f"{label}: V = {fit.coefficient:.4g} F^{fit.exponent:.4f} "
                      f"(± {fit.exponent_stderr:.4f}, {fit.n_points} intervals)")
     if measured is not None:
@@ -159,10 +162,13 @@ def fig13(runs: Mapping, measured: Measured | None = None) -> FigureResult:
                         "rotational_kinetic"},
         "Rotational energy / $E_0$", {"rotational": {}, "rotational_kinetic":
                                        dict(linestyle="--", linewidth=0.7)})
-    handles, labels = ax.get_legend_handles_labels()
+    # two keys, each under its own title: colour = striker speed, line style = what is drawn
+    speeds = ax.legend(title="Striker speed", title_fontsize=6.5, loc="lower right",
+                       bbox_to_anchor=(1.0, 0.08))
+    ax.add_artist(speeds)
     key = [Line2D([], [], color="0.2", label=r"$KE_{rot}+E_s+D_t+D_c-W_K$"),
            Line2D([], [], color="0.2", linestyle="--", linewidth=0.7,
                   label=r"$\frac{1}{2}I\omega^2$ alone")]
-    ax.legend(handles=handles + key, title="Striker speed", title_fontsize=6.5, ncol=2,
-              loc="lower right", bbox_to_anchor=(1.0, 0.08))
+    ax.legend(handles=key, title="Energy", title_fontsize=6.5, loc="lower center",
+              bbox_to_anchor=(0.42, 0.08))
     return FigureResult("fig13", fig, data)
