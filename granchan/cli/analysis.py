@@ -158,7 +158,8 @@ def _short_names(paths) -> dict:
 
 
 def _name_width(names) -> int:
-    """Width that keeps run names whole, leaving 50 columns of an 80-column terminal for numbers."""
+    """Least width of a run-name column: the longest name, at most 30 columns (rich widens
+    it where the terminal has room; a longer name folds onto a second line, never cut)."""
     return min(max((len(n) for n in names), default=3), 30)
 
 

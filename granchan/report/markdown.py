@@ -132,8 +132,8 @@ def render_study(study: Study, head: Headline) -> list[str]:
     choices = study.choices
     paper_row = study.values[tuple(False for _ in choices)]
     lines = ["## The open choices", "",
-             "docs/model.md (Contact laws) lists model details the paper's text leaves open. Each is a config "
-             "switch; the table gives the paper's reading (granchan's default) and the "
+             "docs/model.md (Contact laws) lists model details the paper's text leaves open. "
+             "Each is a config switch; the table gives the paper's reading (granchan's default) and the "
              "alternative studied.", ""]
     lines += _table(["choice (`contact.`)", "what it decides", "paper reading (default)",
                      "alternative"],
