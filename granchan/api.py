@@ -63,14 +63,20 @@ def _bind(result, config):
     """
     if not hasattr(result, "save"):
         result.config = config
-        result.save = lambda path, _r=result, _c=config: _save(_r, _c, path)
+        result.save = _Save(result, config)
     return result
 
 
-def _save(result, config, path) -> Path:
-    from granchan.io.runfile import write_run
+class _Save:
+    """``run.save(path)``: write the run file (a picklable callable, unlike a lambda)."""
 
-    return write_run(path, config, result)
+    def __init__(self, result, config):
+        self.result, self.config = result, config
+
+    def __call__(self, path: str | Path) -> Path:
+        from granchan.io.runfile import write_run
+
+        return write_run(path, self.config, self.result)
 
 
 def open_run(path: str | Path, *, states: bool = True):

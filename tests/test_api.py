@@ -96,3 +96,11 @@ def test_documented_example_runs_and_recovers_nesterenko(tmp_path, monkeypatch):
     assert result["closure_error"] < 1e-6
     assert result["path"].exists()
     assert "granchan.wave_table(granchan.open_run(path))" in (ROOT / "docs/api.md").read_text()
+
+
+def test_a_run_pickles_and_still_saves(write_config, tmp_path):
+    import pickle
+
+    run = pickle.loads(pickle.dumps(granchan.simulate(write_config(TWO_BEADS))))
+    again = granchan.open_run(run.save(tmp_path / "p.h5"))
+    np.testing.assert_array_equal(again.sensor_force, run.sensor_force)
