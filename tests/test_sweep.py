@@ -162,8 +162,8 @@ def test_an_invalid_point_fails_alone_with_a_clear_message(tmp_path):
                                  *sum((["--set", s] for s in SHORT), []), "-o", str(tmp_path),
                                  "--workers", "1"])
     assert result.exit_code == 2, result.output
-    assert ("point 1 (contact.friction=-1): " + str(CONFIG)
-            + ": contact.friction: expected a value >= 0, got -1") in result.stderr
+    assert ("point 1 (contact.friction=-1): --vary contact.friction: expected a value >= 0, "
+            "got -1") in result.stderr
     rows = read_index(tmp_path)
     assert [r["status"] for r in rows] == ["complete", "failed", "complete"]
     assert "expected a value >= 0, got -1" in rows[1]["message"]

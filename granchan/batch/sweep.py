@@ -211,9 +211,9 @@ class PointTask:
     overrides: tuple
     output: str
 
-    def config(self) -> Config:
+    def config(self, override_labels=None) -> Config:
         return load_config(self.source, dict(self.overrides), text=self.config_text,
-                           name=self.name)
+                           name=self.name, override_labels=override_labels)
 
 
 def summarize(run) -> dict:
@@ -349,7 +349,7 @@ def plan_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fal
                          tuple({**fixed, **values}.items()), str(output))
         point = PointResult(index, dict(values), output)
         try:
-            config = task.config()
+            config = task.config({key: "--vary" for key in values})  # blame the option
         except ConfigError as exc:
             point.status, point.exit_code = "failed", exc.exit_code
             point.message = f"point {index} ({_describe(values)}): {exc}"

@@ -128,11 +128,13 @@ def _strip_none(data):
 # Loading
 # --------------------------------------------------------------------------
 def load_config(path: str | Path | None = None, overrides: Sequence[str] | Mapping[str, Any] = (),
-                *, text: str | None = None, name: str | None = None) -> Config:
+                *, text: str | None = None, name: str | None = None,
+                override_labels: Mapping[str, str] | None = None) -> Config:
     """Read a TOML config (a file, or ``text``), apply overrides, validate.
 
     overrides: ``["contact.friction=0.2", ...]`` (values are TOML; a value
     that is not TOML is taken as a bare string) or ``{"contact.friction": 0.2}``.
+    override_labels: {dotted key: the option it came from} for messages (default --set).
     Raises ConfigError with a one-line message on any mistake.
     """
     if text is None:
@@ -156,7 +158,7 @@ def load_config(path: str | Path | None = None, overrides: Sequence[str] | Mappi
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: invalid TOML: {exc}") from None
-    return _build(raw, source, name, overrides)
+    return _build(raw, source, name, overrides, override_labels)
 
 
 def parse_override(item: str, source: str = "--set") -> tuple[str, Any]:
@@ -174,11 +176,12 @@ def parse_override(item: str, source: str = "--set") -> tuple[str, Any]:
     return key, parsed
 
 
-def _apply_overrides(raw: dict, overrides, source: str) -> set:
-    """Apply ``--set`` overrides to ``raw``; returns the (section, key) pairs they set."""
+def _apply_overrides(raw: dict, overrides, source: str, labels: Mapping[str, str]) -> dict:
+    """Apply ``--set`` overrides to ``raw``; returns {(section, key): the option that set it}
+    (``labels[dotted key]``, "--set" by default), so a bad value is blamed on that option."""
     items = overrides.items() if isinstance(overrides, Mapping) else (
         parse_override(o) for o in overrides)
-    applied = set()
+    applied = {}
     for key, value in items:
         section, _, name = key.partition(".")
         if section not in SCHEMA:
@@ -194,7 +197,7 @@ def _apply_overrides(raw: dict, overrides, source: str) -> set:
         if not isinstance(raw[section], dict):
             raise ConfigError(f"{source}: {section}: expected a table")
         raw[section][name] = value
-        applied.add((section, name))
+        applied[section, name] = labels.get(key, "--set")
     return applied
 
 
@@ -264,11 +267,11 @@ def _material_array(raw: dict, source: str) -> None:
     raw["materials"] = materials
 
 
-def _build(raw: dict, source: str, name: str, overrides) -> Config:
+def _build(raw: dict, source: str, name: str, overrides, labels=None) -> Config:
     raw = {k: (dict(v) if isinstance(v, dict) else v) for k, v in raw.items()}
     if isinstance(raw.get("material"), list):
         _material_array(raw, source)
-    overridden = _apply_overrides(raw, overrides, source)
+    overridden = _apply_overrides(raw, overrides, source, labels or {})
     resolved: dict[str, dict[str, Any]] = {}
     for section in raw:
         if section not in SCHEMA:
@@ -289,8 +292,8 @@ def _build(raw: dict, source: str, name: str, overrides) -> Config:
         resolved[section] = {}
         for key, spec in keys.items():
             # a bad value from --set is blamed on --set, not on the file it overrides
-            where = (f"--set {section}.{key}" if (section, key) in overridden
-                     else f"{source}: {section}.{key}")
+            where = (f"{overridden[section, key]} {section}.{key}" if (section, key) in
+                     overridden else f"{source}: {section}.{key}")
             if key in given:
                 value = _check(given[key], spec, where)
             else:
@@ -303,12 +306,12 @@ def _build(raw: dict, source: str, name: str, overrides) -> Config:
     return Config(name=name, source=source, resolved=resolved, raw=raw)
 
 
-def _check_striker(resolved: dict, overridden: set, source: str) -> None:
+def _check_striker(resolved: dict, overridden: dict, source: str) -> None:
     """A striker moving away from the packing would never hit it: refuse a negative speed."""
     speed = resolved["striker"]["velocity"]
     if speed is not None and speed < 0.0:
-        where = ("--set striker.velocity" if ("striker", "velocity") in overridden
-                 else f"{source}: striker.velocity")
+        where = (f"{overridden['striker', 'velocity']} striker.velocity"
+                 if ("striker", "velocity") in overridden else f"{source}: striker.velocity")
         raise ConfigError(f"{where}: expected a speed >= 0 [m/s] towards the packing, got "
                           f"{speed:g} (the striker would move away and never hit it; "
                           "striker.angle_degrees sets the direction)")
