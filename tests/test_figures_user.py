@@ -61,6 +61,8 @@ def test_run_files_and_figure_names_do_not_mix(runs):
     assert bad.exit_code == 2 and "--only" in bad.stderr and "'trace'" in bad.stderr
     with pytest.raises(InputError):
         parse_only("maps")
+    ignored = runner.invoke(app, ["plot", str(runs["chain"]), "--set", "striker.velocity=2"])
+    assert ignored.exit_code == 2 and "--set: only for the paper's figures" in ignored.stderr
 
 
 def test_map_follows_the_solitary_wave_down_the_chain(runs):

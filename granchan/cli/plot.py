@@ -65,6 +65,12 @@ def plot_cli(
         if len(run_files) != len(figures):
             raise InputError("give either figure names or run files, not both: "
                              + ", ".join(n for n in figures if n not in run_files))
+        figure_only = {"--set": set_, "--measured": measured, "--cache": cache, "--jobs": jobs,
+                       "--runs-only": runs_only, "--list": list_}
+        for option, value in figure_only.items():
+            if value:
+                raise InputError(f"{option}: only for the paper's figures, not run files "
+                                 "(a run file is plotted as it was simulated)")
         return _plot_runs([Path(p) for p in run_files], output, only, fmt, quiet)
     if only is not None:
         raise InputError("--only: only for run files (RUN.h5); a paper figure is drawn whole")
