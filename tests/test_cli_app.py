@@ -22,6 +22,14 @@ def test_no_command_shows_the_commands_and_fails():
     assert "Commands:" in result.output and "plot" in result.output
 
 
+def test_the_command_list_is_not_cut_at_80_columns():
+    result = runner.invoke(app, ["--help"], terminal_width=80, env={"COLUMNS": "80"})
+    commands = result.stdout.split("Commands:")[1].strip().splitlines()
+    assert len(commands) == len(COMMANDS)
+    for line in commands:
+        assert len(line) <= 80 and not line.endswith("..."), line
+
+
 @pytest.mark.parametrize("command", COMMANDS)
 def test_help_is_readable_at_80_columns(command):
     result = runner.invoke(app, [command, "--help"], terminal_width=80, env={"COLUMNS": "80"})

@@ -227,7 +227,7 @@ def _write_energy_csv(paths, with_run_column: bool) -> None:
             writer.writerow(([str(run.path)] if with_run_column else []) + row)
 
 
-@app.command("energy")
+@app.command("energy", short_help="The energy ledger of RUN, its closure, runs compared.")
 @friendly
 def energy_cli(
     run: Path = typer.Argument(..., help="Run file (HDF5) from `granchan run`."),

@@ -10,7 +10,7 @@ from granchan.cli._app import app, friendly, out
 from granchan.io.export import FORMATS, export_run
 
 
-@app.command("export")
+@app.command("export", short_help="Write RUN for ParaView, OVITO: XDMF, LAMMPS dump, CSV, VTK.")
 @friendly
 def export_cli(
     run: Path = typer.Argument(..., help="HDF5 run file written by `granchan run`."),

@@ -29,7 +29,7 @@ from granchan.io.atomic import atomic_path, write_text
 ALIGN = ("none", "first-peak")
 
 
-@app.command("fit")
+@app.command("fit", short_help="Fit config constants to MEASURED data, with uncertainties.")
 @friendly
 def fit_cli(
     measured: Path = typer.Argument(..., help="Measured CSV: sensor,trial,time_s,force_N or "
@@ -104,7 +104,7 @@ def fit_cli(
             out.print(f"wrote {what} {path}")
 
 
-@app.command("synth")
+@app.command("synth", short_help="Write a synthetic measurement of CONFIG (CSV).")
 @friendly
 def synth_cli(
     config: Path = typer.Argument(..., help="TOML config to simulate."),

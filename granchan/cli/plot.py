@@ -18,7 +18,7 @@ def _jobs(jobs: int | None) -> int:
     return jobs if jobs is not None else min(2, os.cpu_count() or 1)
 
 
-@app.command("plot")
+@app.command("plot", short_help="Paper figures (fig3 ... fig13), or plots of run files.")
 @friendly
 def plot_cli(
     figures: list[str] = typer.Argument(None, help="fig3 ... fig13, or all; or run files "
@@ -120,7 +120,7 @@ def _plot_runs(paths: list[Path], output: Path | None, only: str | None, fmt: st
             out.print(f"wrote {path}")
 
 
-@app.command("animate")
+@app.command("animate", short_help="Animate RUN: beads coloured by force or speed.")
 @friendly
 def animate_cli(
     run: Path = typer.Argument(..., help="HDF5 run file (granchan run)."),

@@ -46,7 +46,7 @@ def summary_table(result: SweepResult) -> Table:
     return table
 
 
-@app.command("sweep")
+@app.command("sweep", short_help="Run CONFIG over a parameter grid (resumable).")
 @friendly
 def sweep_cli(
     config: Path = typer.Argument(..., help="TOML experiment config (the base of every point)."),
