@@ -25,13 +25,15 @@ for bit); with 1 thread and RK4 the loop is ``dem.integrate`` itself.
 
 from __future__ import annotations
 
+import sys
+import types
 from typing import Callable
 
 import numba
 import numpy as np
 
 from granchan.io.runfile import Run
-from granchan.model.config import Config
+from granchan.model.config import Config, as_config
 from granchan.model.contact import pair_coefficients, wall_coefficients
 from granchan.model.geometry import Packing, build_packing
 from granchan.model.precompress import precompress
@@ -182,9 +184,14 @@ def simulate(config: Config, packing: Packing | None = None,
     exact_arm = config.contact.torque_arm == "exact"
 
     stepper = _Stepper(config, packing)
+    recorder = _contact_recorder(config, packing)  # output.contacts: lists at output steps
+    if recorder is not None:
+        recorder.record(0, y, contacts)
     step, rebuilds, status, worst = 0, 0, dem.DONE, 0.0
     while True:
         step_end = min(step + CHUNK_STEPS, total_steps)
+        if recorder is not None:
+            step_end = recorder.chunk_end(step, step_end)
         status, step, chunk_worst = stepper(
             y, n, contacts.pair_i, contacts.pair_j, contacts.pair_coef, contacts.wall_of,
             contacts.wall_particle, contacts.wall_coef, packing.wall_point, packing.wall_normal,
@@ -201,6 +208,9 @@ def simulate(config: Config, packing: Packing | None = None,
             contacts.rebuild(y[:2 * n].reshape(n, 2).copy(), y[o_ps:o_ws], y[o_ws:o_led])
             y = np.concatenate([y[:6 * n], contacts.pair_slip, contacts.wall_slip, ledger])
             rebuilds += 1
+        if recorder is not None and status in (dem.DONE, dem.REBUILD):
+            recorder.record(step, y, contacts)
+        if status == dem.REBUILD:
             continue
         if progress is not None:
             progress(step, total_steps)
@@ -230,6 +240,27 @@ def simulate(config: Config, packing: Packing | None = None,
         energy={name: energy[:kept_samples, k].copy() for k, name in enumerate(dem.ENERGY_TERMS)},
         initial_energy=float(initial_energy[0]),
         status=result_status, message=message, max_overlap_ratio=float(worst),
-        rebuilds=rebuilds,
-        extras={"integrator": stepper.integrator, "threads": stepper.threads},
+        rebuilds=rebuilds, extras={"integrator": stepper.integrator, "threads": stepper.threads},
+        contacts=recorder.frames(dt, kept_states) if recorder is not None else None,
     )
+
+
+def _contact_recorder(config: Config, packing: Packing):
+    """A :class:`granchan.recorder.ContactRecorder` when the config asks for contacts."""
+    if not config.resolved["output"].get("contacts", False):
+        return None
+    from granchan.recorder import ContactRecorder  # compiles its kernel only when asked for
+
+    return ContactRecorder(config, packing)
+
+
+class _CallableModule(types.ModuleType):
+    """``granchan.simulate`` names both this module and the top-level API function
+    (:func:`granchan.api.simulate`); importing the module binds it over the function
+    on the package, so the module itself calls like that function."""
+
+    def __call__(self, config, overrides=None, **kwargs):
+        return simulate(as_config(config, overrides), **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

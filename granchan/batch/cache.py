@@ -34,7 +34,7 @@ from typing import Sequence
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from granchan import __version__
+from granchan._version import __version__
 from granchan.model.config import Config, load_config
 from granchan.batch.code_files import PACKAGE, simulation_code
 from granchan.errors import InputError, SimulationError

@@ -66,7 +66,7 @@ def fig5(runs: Mapping, measured: Measured | None = None) -> FigureResult:
         traces = sorted(first_trial_traces(measured, count).items())
         for n, (k, (t, f)) in enumerate(traces):
             ax.plot(t * style.MS, k + f / division, color="black", linewidth=0.7,
-                    label="Measured" if n == 0 else None)
+                    label=measured.label if n == 0 else None)
     ax.set_xlim(0.0, time_limit * style.MS)
     ax.set_ylim(0.6, count + 1.2)
     ax.set_yticks(range(1, count + 1))
@@ -98,7 +98,7 @@ def fig6(runs: Mapping, measured: Measured | None = None) -> FigureResult:
     if measured is not None:
         measured.check_sensors(next(iter(runs.values())).sensor_force.shape[1])
         stats = peak_stats(measured, SENSOR_POSITIONS)
-        style.measured_errorbars(ax, stats)
+        style.measured_errorbars(ax, stats, measured.label)
         data["measured"] = dict(position=stats.position, peak_force=stats.mean, std=stats.std)
     ax.set_xlabel("Sensor position")
     ax.set_ylabel("Peak force [N]")
@@ -129,11 +129,14 @@ def fig7(runs: Mapping, measured: Measured | None = None) -> FigureResult:
     if measured is not None:
         first = next(iter(runs.values()))
         stats = speed_stats(measured, wave_table(first).position, SENSOR_POSITIONS)
-        style.measured_errorbars(ax, stats)
+        style.measured_errorbars(ax, stats, measured.label)
         data["measured"] = dict(position=stats.position, speed=stats.mean, std=stats.std)
-    ax.set_xlabel("Sensor position")
+    # each speed belongs to the interval between two sensors: ticks name the pair
+    ax.set_xlabel("Sensor interval (between positions k and k+1)")
     ax.set_ylabel("Wave speed [m/s]")
-    ax.set_xticks(range(1, SENSOR_POSITIONS + 1))
+    ax.set_xticks(np.arange(1, SENSOR_POSITIONS) + 0.5,
+                  [f"{k}-{k + 1}" for k in range(1, SENSOR_POSITIONS)])
+    ax.tick_params(axis="x", labelsize=6)
     ax.set_xlim(1.0, SENSOR_POSITIONS)
     ax.legend()
     return FigureResult("fig7", fig, data)

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granchan import __version__
+from granchan._version import __version__
 from granchan.analysis import find_peaks
 from granchan.model.config import Config
 from granchan.errors import ConfigError, SimulationError

@@ -20,6 +20,8 @@ Schema (version 1; docs/runfile.md has the full table):
     /sensors/time (Ts,), /sensors/particle (S,) 0-based, /sensors/bead (S,),
     /sensors/force (Ts, S) [N]
     /energy/<term> (Ts,) [J]   attrs: initial_energy, closure_error
+    /contacts/{offset (T+1,), pair (C, 2), normal_force, tangential_force, overlap (C,)}
+                            only with output.contacts = true (granchan.io.contacts)
 
 Particle 0 is the striker. :class:`Run` is the one run type: what
 :func:`granchan.simulate.simulate` returns and what :func:`read_run` reads
@@ -42,9 +44,10 @@ import h5py
 import numba
 import numpy as np
 
-from granchan import __version__
+from granchan._version import __version__
 from granchan.errors import ConfigError, InputError
 from granchan.io.atomic import atomic_path
+from granchan.io.contacts import ContactFrames, contacts_of, write_contacts
 from granchan.io.xdmf import write_xdmf
 from granchan.kernels.dem import ENERGY_TERMS
 from granchan.model.config import Config, load_config
@@ -86,6 +89,7 @@ class Run:
     max_overlap_ratio: float = 0.0
     rebuilds: int = 0
     extras: dict = field(default_factory=dict)   # integrator, threads
+    contacts: ContactFrames | None = None        # output.contacts (granchan.io.contacts)
     path: Path | None = None
     _attrs: dict | None = field(default=None, repr=False)
 
@@ -244,6 +248,8 @@ def _write_datasets(f: h5py.File, result: Run) -> None:
     put("particles/initial_omega", packing.omega, "rad/s")
     put("walls/normal_compliance", packing.wall_normal_compliance.reshape(-1), "1/Pa")
     put("walls/shear_compliance", packing.wall_shear_compliance.reshape(-1), "1/Pa")
+    if result.contacts is not None:  # output.contacts
+        write_contacts(f, result.contacts, put)
 
 
 def _beyond_paper_attrs(config: Config, packing) -> dict:
@@ -306,6 +312,7 @@ def read_run(path: str | Path, *, states: bool = True) -> Run:
             sensor_time=get("sensors/time"), sensor_force=get("sensors/force"),
             energy={t: get(f"energy/{t}") for t in ENERGY_TERMS},
             initial_energy=float(f["energy"].attrs.get("initial_energy", np.nan)),
+            contacts=contacts_of(f),
         )
 
 

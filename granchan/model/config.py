@@ -135,11 +135,13 @@ def _strip_none(data):
 # Loading
 # --------------------------------------------------------------------------
 def load_config(path: str | Path | None = None, overrides: Sequence[str] | Mapping[str, Any] = (),
-                *, text: str | None = None, name: str | None = None) -> Config:
+                *, text: str | None = None, name: str | None = None,
+                override_labels: Mapping[str, str] | None = None) -> Config:
     """Read a TOML config (a file, or ``text``), apply overrides, validate.
 
     overrides: ``["contact.friction=0.2", ...]`` (values are TOML; a value
     that is not TOML is taken as a bare string) or ``{"contact.friction": 0.2}``.
+    override_labels: {dotted key: the option it came from} for messages (default --set).
     Raises ConfigError with a one-line message on any mistake.
     """
     if text is None:
@@ -163,13 +165,21 @@ def load_config(path: str | Path | None = None, overrides: Sequence[str] | Mappi
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: invalid TOML: {exc}") from None
-    return _build(raw, source, name, overrides)
+    return _build(raw, source, name, overrides, override_labels)
 
 
-def _build(raw: dict, source: str, name: str, overrides) -> Config:
+def _build(raw: dict, source: str, name: str, overrides, labels=None) -> Config:
     """The Config of parsed TOML ``raw`` with ``overrides`` applied (granchan.model.resolve)."""
-    raw, resolved = resolve(raw, source, overrides)
+    raw, resolved = resolve(raw, source, overrides, labels)
     return Config(name=name, source=source, resolved=resolved, raw=raw)
+
+
+def as_config(config: "Config | str | Path", overrides=None) -> Config:
+    """A Config from a Config or a path, with dotted-key ``overrides`` (a dict or
+    ``--set`` items) applied: what the Python API's functions accept."""
+    if isinstance(config, Config):
+        return config.with_overrides(overrides) if overrides else config
+    return load_config(config, overrides or ())
 
 
 def parse_time(text: str | float, what: str = "time") -> float:

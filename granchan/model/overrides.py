@@ -30,9 +30,12 @@ def parse_override(item: str, source: str = "--set") -> tuple[str, Any]:
     return key, parsed
 
 
-def apply_overrides(raw: dict, overrides, source: str) -> None:
+def apply_overrides(raw: dict, overrides, source: str, labels: Mapping[str, str]) -> dict:
+    """Apply ``--set`` overrides to ``raw``; returns {(section, key): the option that set it}
+    (``labels[dotted key]``, "--set" by default), so a bad value is blamed on that option."""
     items = overrides.items() if isinstance(overrides, Mapping) else (
         parse_override(o) for o in overrides)
+    applied = {}
     for key, value in items:
         section, _, name = key.partition(".")
         if section not in SCHEMA:
@@ -48,6 +51,8 @@ def apply_overrides(raw: dict, overrides, source: str) -> None:
         if not isinstance(raw[section], dict):
             raise ConfigError(f"{source}: {section}: expected a table")
         raw[section][name] = value
+        applied[section, name] = labels.get(key, "--set")
+    return applied
 
 
 def _override_material(raw: dict, key: str, name: str, value, source: str) -> None:

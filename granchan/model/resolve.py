@@ -12,7 +12,7 @@ wraps the result.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Mapping
 
 from granchan.errors import ConfigError
 from granchan.model.overrides import apply_overrides, material_array
@@ -20,17 +20,19 @@ from granchan.model.schema import (DEFAULT_BEAD_MASS, MATERIAL_FIELDS, SCHEMA, _
                                    hex_packing_beads, hex_pattern_columns)
 
 
-def resolve(raw: dict, source: str, overrides) -> tuple[dict, dict[str, dict[str, Any]]]:
+def resolve(raw: dict, source: str, overrides,
+            labels: Mapping[str, str] | None = None) -> tuple[dict, dict[str, dict[str, Any]]]:
     """(raw with overrides applied, resolved sections) of parsed TOML ``raw``.
 
     Every section of the schema gets every key: the given value, checked,
     or its default; then the relations between keys are checked. ``raw``
-    itself is not changed. Raises ConfigError naming ``source`` and the key.
+    itself is not changed. Raises ConfigError naming ``source`` and the key (or,
+    for a value an override set, the option it came from: ``labels``, default --set).
     """
     raw = {k: (dict(v) if isinstance(v, dict) else v) for k, v in raw.items()}
     if isinstance(raw.get("material"), list):
         material_array(raw, source)
-    apply_overrides(raw, overrides, source)
+    overridden = apply_overrides(raw, overrides, source, labels or {})
     resolved: dict[str, dict[str, Any]] = {}
     for section in raw:
         if section not in SCHEMA:
@@ -50,7 +52,9 @@ def resolve(raw: dict, source: str, overrides) -> tuple[dict, dict[str, dict[str
                                   + ", ".join(keys))
         resolved[section] = {}
         for key, spec in keys.items():
-            where = f"{source}: {section}.{key}"
+            # a bad value from --set is blamed on --set, not on the file it overrides
+            where = (f"{overridden[section, key]} {section}.{key}" if (section, key) in
+                     overridden else f"{source}: {section}.{key}")
             if key in given:
                 value = _check(given[key], spec, where)
             else:
@@ -58,8 +62,20 @@ def resolve(raw: dict, source: str, overrides) -> tuple[dict, dict[str, dict[str
                 if isinstance(value, list):
                     value = list(value)
             resolved[section][key] = value
+    _check_striker(resolved, overridden, source)
     _check_relations(resolved, raw, source)
     return raw, resolved
+
+
+def _check_striker(resolved: dict, overridden: dict, source: str) -> None:
+    """A striker moving away from the packing would never hit it: refuse a negative speed."""
+    speed = resolved["striker"]["velocity"]
+    if speed is not None and speed < 0.0:
+        where = (f"{overridden['striker', 'velocity']} striker.velocity"
+                 if ("striker", "velocity") in overridden else f"{source}: striker.velocity")
+        raise ConfigError(f"{where}: expected a speed >= 0 [m/s] towards the packing, got "
+                          f"{speed:g} (the striker would move away and never hit it; "
+                          "striker.angle_degrees sets the direction)")
 
 
 def _check_material_tables(given: dict, source: str) -> dict:

@@ -12,8 +12,7 @@ from __future__ import annotations
 import math
 from typing import Mapping, Sequence
 
-from granchan import __version__
-from granchan.batch.cache import code_digest
+from granchan._version import __version__
 from granchan.report.paper import (ENERGY_KEYS, EXPONENT_KEYS, NEGLIGIBLE, NUMBERS,
                                    PAPER_NUMBERS, SHARE_TIME, Headline, verdict)
 from granchan.report.study import STUDY_SAMPLING, Study, setting_name
@@ -134,8 +133,8 @@ def render_study(study: Study, head: Headline) -> list[str]:
     choices = study.choices
     paper_row = study.values[tuple(False for _ in choices)]
     lines = ["## The open choices", "",
-             "MODEL.md lists model details the paper's text leaves open. Each is a config "
-             "switch; the table gives the paper's reading (granchan's default) and the "
+             "docs/model.md (Contact laws) lists model details the paper's text leaves open. "
+             "Each is a config switch; the table gives the paper's reading (granchan's default) and the "
              "alternative studied.", ""]
     lines += _table(["choice (`contact.`)", "what it decides", "paper reading (default)",
                      "alternative"],
@@ -148,8 +147,7 @@ def render_study(study: Study, head: Headline) -> list[str]:
               "the wall-less chain), so identical runs are simulated once. The study's 1-2-1 "
               "runs sample sensors every 10 steps (`" + "`, `".join(STUDY_SAMPLING) + "`), "
               "which is why its paper row can differ from the headline in the fifth decimal "
-              f"of an exponent. This report simulated {study.runs} runs for the study in "
-              f"{study.seconds:.0f} s (the rest came from the cache).", "",
+              "of an exponent.", "",
               "### One choice at a time", "",
               "Each cell: granchan's value (granchan − paper).", ""]
     singles = [tuple(False for _ in choices)] + [tuple(i == k for i in range(len(choices)))
@@ -291,8 +289,10 @@ def render(head: Headline, study: Study | None) -> str:
              "J. Yang and M. Sutton, *Nonlinear wave propagation in a hexagonally packed "
              "granular channel under rotational dynamics*, Int. J. Solids Struct. (2015), "
              "doi:10.1016/j.ijsolstr.2015.07.017.", "",
-             f"Written by `make report` (`python -m granchan.report`), granchan {__version__}, "
-             f"simulation code digest `{code_digest()[:12]}`. Every granchan value is measured "
+             # nothing here may change with the checkout (a code digest would): `make
+             # figures` must leave a fresh clone's committed REPORT.md as it was
+             f"Written by `make report` (`python -m granchan.report`), granchan {__version__}. "
+             "Every granchan value is measured "
              "from a simulation made for this report (through the run cache); only the "
              "'paper' column is taken from the paper's text. The figures are in this folder "
              "(`make figures`; `granchan plot --list`).", ""]
