@@ -1,7 +1,7 @@
 """The time loop around the kernels: config -> packing -> RK4 -> a RunResult.
 
 :func:`simulate` is what ``granchan run`` calls, and what notebooks, sweeps
-and fits call too. Order of one run (see also ``kernels.dem.integrate``):
+and fits call too. Order of one run (see also ``kernels.rk4.integrate``):
 
 1. build the packing from the config (relaxed to its static equilibrium
    first when the config has ``[precompression]``: granchan.model.precompress) and
@@ -16,11 +16,11 @@ and fits call too. Order of one run (see also ``kernels.dem.integrate``):
 4. on NaN, an overlap beyond ``OVERLAP_LIMIT`` R or a ledger error beyond
    ``LEDGER_TOLERANCE``, stop and return what was computed, with a status.
 
-``solver.integrator`` picks the time loop: "rk4" (``dem.integrate``, the
-paper's) or "verlet" (``kernels.verlet.integrate``, one force evaluation per
-step; docs/integrators.md). ``solver.threads > 1`` runs the force kernel on
-that many Numba threads (``kernels.parallel``; the same numbers as serial, bit
-for bit); with 1 thread and RK4 the loop is ``dem.integrate`` itself.
+``solver.integrator`` picks the time loop: "rk4" (``kernels.rk4.integrate``,
+the paper's) or "verlet" (``kernels.verlet.integrate``, one force evaluation
+per step; docs/integrators.md). ``solver.threads > 1`` sets the loops'
+``threaded`` flag: the force kernel runs on that many Numba threads
+(``kernels.parallel``; the same numbers as serial, bit for bit).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from granchan.model.contact import pair_coefficients, wall_coefficients
 from granchan.model.geometry import Packing, build_packing
 from granchan.model.precompress import precompress
 from granchan.kernels import dem
-from granchan.kernels import parallel, verlet
+from granchan.kernels import parallel, rk4, verlet
 from granchan.kernels.neighbors import build_pairs, build_wall_contacts, carry_over
 
 SKIN_FRACTION = 0.1  # Verlet skin as a fraction of the smallest radius
@@ -136,50 +136,55 @@ class _Contacts:
                                            wall_particle, wall_of, **self.options,
                                            **self.wall_options)
         self.reference = position.copy()
+        self.lists = dem.ContactList(pair_i, pair_j, self.pair_coef, wall_of, wall_particle,
+                                     self.wall_coef)
+
+
+def law_options(config: Config) -> dem.LawOptions:
+    """The model switches the contact law reads."""
+    return dem.LawOptions(config.contact.coulomb_normal_force == "total",
+                          config.contact.torque_arm == "exact")
 
 
 class _Stepper:
-    """The time loop a config asks for, called with ``dem.integrate``'s arguments.
+    """The time loop a config asks for (``rk4.integrate`` or ``verlet.integrate``).
 
-    Holds what a loop other than serial RK4 needs between chunks: Verlet's
-    carried accelerations (they survive list rebuilds) and the threaded
-    kernel's contact incidence (rebuilt when the contact lists change).
-    ``threads`` is solver.threads capped at Numba's thread pool size.
+    Holds what a loop needs between chunks: Verlet's carried accelerations
+    (they survive list rebuilds) and the threaded kernel's contact incidence
+    (rebuilt when the contact lists change). ``threads`` is solver.threads
+    capped at Numba's thread pool size.
     """
 
     def __init__(self, config: Config, packing: Packing):
         self.integrator = config.solver.integrator
         self.threads = max(1, min(config.solver.threads, numba.config.NUMBA_NUM_THREADS))
-        self.sensors = packing.sensors
         self.carry = np.zeros(verlet.carry_size(packing.size))
         self._lists = None
         self._incidence = None
 
-    def _incidence_of(self, n, pair_i, pair_j, wall_particle):
+    def _incidence_of(self, contacts: dem.ContactList, n: int) -> parallel.Incidence:
         if self.threads == 1:
             empty = np.zeros(1, np.int64)
-            return empty, empty, empty
-        if self._lists is None or self._lists[0] is not pair_i or self._lists[1] is not \
-                wall_particle:
-            start, contact = parallel.incidence(pair_i, pair_j, n)
-            self._incidence = start, contact, parallel.wall_incidence(wall_particle, n)
-            self._lists = (pair_i, wall_particle)
+            return parallel.Incidence(empty, empty, empty)
+        if self._lists is not contacts:
+            self._incidence = parallel.incidence_of(contacts, n)
+            self._lists = contacts
         return self._incidence
 
-    def __call__(self, y, n, pair_i, pair_j, pair_coef, wall_of, wall_particle, *rest):
-        if self.integrator == "rk4" and self.threads == 1:
-            return dem.integrate(y, n, pair_i, pair_j, pair_coef, wall_of, wall_particle, *rest)
-        incidence = self._incidence_of(n, pair_i, pair_j, wall_particle)
-        previous = numba.get_num_threads() if self.threads > 1 else None
+    def __call__(self, state, step, contacts, bodies, options, sensing, schedule, reference,
+                 outputs):
+        incidence = self._incidence_of(contacts, bodies.radius.shape[0])
+        threaded = self.threads > 1
+        previous = numba.get_num_threads() if threaded else None
         if previous is not None:
             numba.set_num_threads(self.threads)
         try:
             if self.integrator == "verlet":
-                return verlet.integrate(y, self.carry, n, pair_i, pair_j, pair_coef, wall_of,
-                                        wall_particle, *rest, self.threads > 1, *incidence,
-                                        self.sensors)
-            return parallel.integrate_rk4(y, n, pair_i, pair_j, pair_coef, wall_of,
-                                          wall_particle, *rest, *incidence, self.sensors)
+                return verlet.integrate(state, self.carry, step, contacts, bodies, options,
+                                        sensing, schedule, reference, outputs, threaded,
+                                        incidence)
+            return rk4.integrate(state, step, contacts, bodies, options, sensing, schedule,
+                                 reference, outputs, threaded, incidence)
         finally:
             if previous is not None:
                 numba.set_num_threads(previous)
@@ -207,42 +212,37 @@ def simulate(config: Config, packing: Packing | None = None,
     sensor_slot[sensors] = np.arange(len(sensors))
     x0 = packing.position[:, 0].copy()
 
-    sensor_force = np.zeros((n_samples, len(sensors)))
-    energy = np.zeros((n_samples, dem.N_ENERGY))
-    state_pos = np.zeros((n_states, n, 2))
-    state_vel = np.zeros((n_states, n, 2))
-    state_ang = np.zeros((n_states, n))
-    state_om = np.zeros((n_states, n))
-    initial_energy = np.zeros(1)
+    outputs = dem.Outputs(np.zeros((n_samples, len(sensors))), np.zeros((n_samples, dem.N_ENERGY)),
+                          np.zeros((n_states, n, 2)), np.zeros((n_states, n, 2)),
+                          np.zeros((n_states, n)), np.zeros((n_states, n)), np.zeros(1))
+    bodies = dem.Bodies(packing.radius, packing.mass, packing.inertia, packing.wall_point,
+                        packing.wall_normal)
+    options = law_options(config)
+    sensing = dem.Sensing(sensor_slot, x0, sensors)
 
     contacts = _Contacts(packing, config)
     contacts.rebuild(packing.position, np.empty(0), np.empty(0))
     motion = np.concatenate([packing.position.ravel(), packing.velocity.ravel(),
                              np.zeros(n), packing.omega])
-    y = np.concatenate([motion, contacts.pair_slip, contacts.wall_slip, np.zeros(4)])
+    state = np.concatenate([motion, contacts.pair_slip, contacts.wall_slip, np.zeros(4)])
     half_skin_sq = (0.5 * contacts.skin) ** 2
-    coulomb_total = config.contact.coulomb_normal_force == "total"
-    exact_arm = config.contact.torque_arm == "exact"
 
     stepper = _Stepper(config, packing)
     step, rebuilds, status, worst = 0, 0, dem.DONE, 0.0
     while True:
-        step_end = min(step + CHUNK_STEPS, total_steps)
-        status, step, chunk_worst = stepper(
-            y, n, contacts.pair_i, contacts.pair_j, contacts.pair_coef, contacts.wall_of,
-            contacts.wall_particle, contacts.wall_coef, packing.wall_point, packing.wall_normal,
-            packing.radius, packing.mass, packing.inertia, coulomb_total, exact_arm,
-            dt, step, step_end, total_steps, sensor_every, output_every,
-            contacts.reference, half_skin_sq, sensor_slot, x0,
-            sensor_force, energy, state_pos, state_vel, state_ang, state_om,
-            initial_energy, OVERLAP_LIMIT, LEDGER_TOLERANCE)
+        schedule = dem.Schedule(dt, min(step + CHUNK_STEPS, total_steps), total_steps,
+                                sensor_every, output_every, half_skin_sq, OVERLAP_LIMIT,
+                                LEDGER_TOLERANCE)
+        status, step, chunk_worst = stepper(state, step, contacts.lists, bodies, options,
+                                            sensing, schedule, contacts.reference, outputs)
         worst = max(worst, chunk_worst)
         if status == dem.REBUILD:
-            n_pairs, n_wall = len(contacts.pair_i), len(contacts.wall_of)
-            _, _, _, _, o_ps, o_ws, o_led, _ = dem.layout(n, n_pairs, n_wall)
-            ledger = y[o_led:o_led + 4].copy()
-            contacts.rebuild(y[:2 * n].reshape(n, 2).copy(), y[o_ps:o_ws], y[o_ws:o_led])
-            y = np.concatenate([y[:6 * n], contacts.pair_slip, contacts.wall_slip, ledger])
+            at = dem.layout(n, len(contacts.pair_i), len(contacts.wall_of))
+            ledger = state[at.ledger:at.total].copy()
+            contacts.rebuild(state[at.position:at.velocity].reshape(n, 2).copy(),
+                             state[at.pair_slip:at.wall_slip], state[at.wall_slip:at.ledger])
+            state = np.concatenate([state[:at.pair_slip], contacts.pair_slip,
+                                    contacts.wall_slip, ledger])
             rebuilds += 1
             continue
         if progress is not None:
@@ -266,12 +266,13 @@ def simulate(config: Config, packing: Packing | None = None,
     return RunResult(
         packing=packing, dt=dt, duration=total_steps * dt, steps=step,
         time=np.arange(kept_states) * output_every * dt,
-        position=state_pos[:kept_states], velocity=state_vel[:kept_states],
-        angle=state_ang[:kept_states], omega=state_om[:kept_states],
+        position=outputs.position[:kept_states], velocity=outputs.velocity[:kept_states],
+        angle=outputs.angle[:kept_states], omega=outputs.omega[:kept_states],
         sensor_time=np.arange(kept_samples) * sensor_every * dt,
-        sensor_force=sensor_force[:kept_samples],
-        energy={name: energy[:kept_samples, k].copy() for k, name in enumerate(dem.ENERGY_TERMS)},
-        initial_energy=float(initial_energy[0]),
+        sensor_force=outputs.sensor_force[:kept_samples],
+        energy={name: outputs.energy[:kept_samples, k].copy()
+                for k, name in enumerate(dem.ENERGY_TERMS)},
+        initial_energy=float(outputs.initial_energy[0]),
         status=result_status, message=message, max_overlap_ratio=float(worst),
         rebuilds=rebuilds,
         extras={"integrator": stepper.integrator, "threads": stepper.threads},

@@ -20,12 +20,12 @@ def square(x):
 def tiny_run(_):
     """A 3-bead run; reports the process and how often the RK4 kernel was compiled in it."""
     from granchan.model.config import load_config
-    from granchan.kernels import dem
+    from granchan.kernels import rk4
     from granchan.simulate import simulate
 
     result = simulate(load_config(text='[geometry]\nkind = "hex-channel"\nbeads = 3\n'
                                        '[solver]\ndt = 1e-7\nduration = 1e-5'))
-    return os.getpid(), len(dem.integrate.signatures), result.steps
+    return os.getpid(), len(rk4.integrate.signatures), result.steps
 
 
 def check_squares(outcomes, count=7):

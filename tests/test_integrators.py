@@ -132,22 +132,19 @@ def test_threaded_evaluation_equals_serial_bit_for_bit(truncate):
     slot = np.full(n, -1, np.int64)
     slot[pk.sensors] = np.arange(s)
     out = []
+    bodies = dem.Bodies(pk.radius, pk.mass, pk.inertia, pk.wall_point, pk.wall_normal)
+    sensing = dem.Sensing(slot, pk.position[:, 0].copy(), pk.sensors)
+    options = dem.LawOptions(True, True)
     for threaded in (False, True):
-        state, dy = y.copy(), np.zeros_like(y)
-        front, back, energy, worst = np.zeros(s), np.zeros(s), np.zeros(8), np.zeros(1)
-        args = (state, dy, n, c.pair_i, c.pair_j, c.pair_coef, c.wall_of, c.wall_particle,
-                c.wall_coef, pk.wall_point, pk.wall_normal, pk.radius, pk.mass, pk.inertia,
-                True, True, truncate, True, slot, pk.position[:, 0].copy(), front, back,
-                energy, worst)
+        state, deriv = y.copy(), np.zeros_like(y)
+        probe = dem.new_probe(s)
+        args = (state, deriv, c.lists, bodies, options, truncate, True, sensing, probe)
         if threaded:
-            start, contact = parallel.incidence(c.pair_i, c.pair_j, n)
-            rows = len(c.pair_i) + len(c.wall_of)
-            parallel.evaluate(*args, start, contact, parallel.wall_incidence(c.wall_particle, n),
-                              pk.sensors, np.zeros((rows, parallel.N_FORCE)),
-                              np.zeros((rows, parallel.N_LEDGER)), np.zeros(rows, np.int8))
+            parallel.evaluate(*args, parallel.incidence_of(c.lists, n),
+                              parallel.new_scratch(c.lists, True))
         else:
             dem.evaluate(*args)
-        out.append((state, dy, front, back, energy, worst))
+        out.append((state, deriv) + tuple(probe))
     touching = np.count_nonzero(out[0][1][6 * n:6 * n + len(c.pair_i)])
     assert touching > 10  # the perturbed state has many live contacts
     for serial, threaded in zip(*out):

@@ -1,8 +1,8 @@
 """Velocity Verlet: one force evaluation per step (as LAMMPS), beside the paper's RK4.
 
-The state vector ``y`` and the force evaluation are those of
+The state vector and the force evaluation are those of
 :mod:`granchan.kernels.dem` (``dem.evaluate``, or its threaded twin
-``parallel.evaluate``). One step from t_n to t_n+1 = t_n + dt, given the
+``parallel.evaluate``, picked by the ``threaded`` flag as in the RK4 loop). One step from t_n to t_n+1 = t_n + dt, given the
 accelerations a_n, alpha_n and ledger rates r_n of the evaluation at t_n:
 
 1. kick and drift: v_h = v_n + dt/2 a_n, w_h = w_n + dt/2 alpha_n;
@@ -42,6 +42,16 @@ from granchan.kernels import _jit, dem, parallel
 from granchan.kernels._jit import jit
 
 
+import math
+import sys
+
+import numpy as np
+from numba import prange
+
+from granchan.kernels import _jit, dem, law, parallel
+from granchan.kernels._jit import jit
+
+
 @jit
 def carry_size(n):
     """Length of the carry vector: a (2N) | alpha (N) | ledger rates (4)."""
@@ -52,108 +62,109 @@ def carry_size(n):
 # Element-wise updates: serial and threaded twins share one body
 # --------------------------------------------------------------------------
 @jit(inline="always")
-def _kick_drift_one(p, y, carry, half_velocity, n, dt, half, o_pos, o_vel, o_ang, o_om):
+def _kick_drift_one(p, state, carry, half_velocity, n, dt, half, at):
     for a in range(2):
         k = 2 * p + a
         acceleration = carry[k]
-        v_half = y[o_vel + k] + half * acceleration
+        v_half = state[at.velocity + k] + half * acceleration
         half_velocity[k] = v_half
-        y[o_pos + k] += dt * v_half
-        y[o_vel + k] = v_half + half * acceleration  # predicted v_n+1
+        state[at.position + k] += dt * v_half
+        state[at.velocity + k] = v_half + half * acceleration  # predicted v_n+1
     alpha = carry[2 * n + p]
-    w_half = y[o_om + p] + half * alpha
+    w_half = state[at.omega + p] + half * alpha
     half_velocity[2 * n + p] = w_half
-    y[o_ang + p] += dt * w_half
-    y[o_om + p] = w_half + half * alpha
+    state[at.angle + p] += dt * w_half
+    state[at.omega + p] = w_half + half * alpha
 
 
 @jit
-def kick_drift(y, carry, half_velocity, n, dt, o_pos, o_vel, o_ang, o_om):
+def kick_drift(state, carry, half_velocity, n, dt, at):
     """Step 1 and the velocity prediction, in place; half_velocity (3N,) gets v_h, w_h."""
     half = 0.5 * dt
     for p in range(n):
-        _kick_drift_one(p, y, carry, half_velocity, n, dt, half, o_pos, o_vel, o_ang, o_om)
+        _kick_drift_one(p, state, carry, half_velocity, n, dt, half, at)
 
 
 @jit(parallel=True)
-def kick_drift_parallel(y, carry, half_velocity, n, dt, o_pos, o_vel, o_ang, o_om):
+def kick_drift_parallel(state, carry, half_velocity, n, dt, at):
     """:func:`kick_drift` on threads."""
     half = 0.5 * dt
     for p in prange(n):
-        _kick_drift_one(p, y, carry, half_velocity, n, dt, half, o_pos, o_vel, o_ang, o_om)
+        _kick_drift_one(p, state, carry, half_velocity, n, dt, half, at)
 
 
 @jit(inline="always")
-def _correct_one(p, y, dy, carry, half_velocity, n, half, o_vel, o_om):
+def _correct_one(p, state, deriv, carry, half_velocity, n, half, at):
     for a in range(2):
         k = 2 * p + a
-        acceleration = dy[o_vel + k]
-        y[o_vel + k] = half_velocity[k] + half * acceleration
+        acceleration = deriv[at.velocity + k]
+        state[at.velocity + k] = half_velocity[k] + half * acceleration
         carry[k] = acceleration
-    alpha = dy[o_om + p]
-    y[o_om + p] = half_velocity[2 * n + p] + half * alpha
+    alpha = deriv[at.omega + p]
+    state[at.omega + p] = half_velocity[2 * n + p] + half * alpha
     carry[2 * n + p] = alpha
 
 
 @jit
-def correct(y, dy, carry, half_velocity, n, dt, o_vel, o_om):
+def correct(state, deriv, carry, half_velocity, n, dt, at):
     """Step 4, in place; keeps a_n+1, alpha_n+1 in carry."""
     half = 0.5 * dt
     for p in range(n):
-        _correct_one(p, y, dy, carry, half_velocity, n, half, o_vel, o_om)
+        _correct_one(p, state, deriv, carry, half_velocity, n, half, at)
 
 
 @jit(parallel=True)
-def correct_parallel(y, dy, carry, half_velocity, n, dt, o_vel, o_om):
+def correct_parallel(state, deriv, carry, half_velocity, n, dt, at):
     """:func:`correct` on threads."""
     half = 0.5 * dt
     for p in prange(n):
-        _correct_one(p, y, dy, carry, half_velocity, n, half, o_vel, o_om)
+        _correct_one(p, state, deriv, carry, half_velocity, n, half, at)
 
 
 # The slip-rate helpers take scalars only: Numba helpers taking arrays pay
 # reference counting on every call, which costs more than the arithmetic.
+# (Verlet's own: the mid-step slip rate, not part of the contact law.)
 @jit(inline="always")
-def _pair_slip_rate(dx, dz, reach, rvx, rvz, omega_i, omega_j, radius_i, radius_j, exact_arm):
-    """Slip rate (Eq 7) [m/s] of a pair with centre offset (dx, dz) = s_j - s_i [m],
+def _pair_slip_rate(dx, dy, reach, rvx, rvy, omega_i, omega_j, radius_i, radius_j, exact_arm):
+    """Slip rate (Eq 7) [m/s] of a pair with centre offset (dx, dy) = s_j - s_i [m],
     relative velocity v_i - v_j [m/s] and spins [rad/s]; 0 if the beads are apart."""
-    dist_sq = dx * dx + dz * dz
+    dist_sq = dx * dx + dy * dy
     if dist_sq >= reach * reach:
         return 0.0
     dist = math.sqrt(dist_sq)
     overlap = reach - dist
     nx = dx / dist
-    nz = dz / dist
+    ny = dy / dist
     arm_i = radius_i - 0.5 * overlap if exact_arm else radius_i
     arm_j = radius_j - 0.5 * overlap if exact_arm else radius_j
-    return -rvx * nz + rvz * nx + arm_i * omega_i + arm_j * omega_j
+    return -rvx * ny + rvy * nx + arm_i * omega_i + arm_j * omega_j
 
 
 @jit(inline="always")
-def _wall_slip_rate(dist, radius_i, vx, vz, omega_i, wall_nx, wall_nz, exact_arm):
+def _wall_slip_rate(dist, radius_i, vx, vy, omega_i, wall_nx, wall_ny, exact_arm):
     """Slip rate [m/s] of a bead at distance dist [m] from a wall of inward normal
-    (wall_nx, wall_nz); 0 if apart."""
+    (wall_nx, wall_ny); 0 if apart."""
     overlap = radius_i - dist
     if overlap <= 0.0:
         return 0.0
     arm_i = radius_i - 0.5 * overlap if exact_arm else radius_i
-    return vx * wall_nz - vz * wall_nx + arm_i * omega_i
+    return vx * wall_ny - vy * wall_nx + arm_i * omega_i
 
 
 @jit(inline="always")
-def _mid_pair(c, y, half_velocity, n, half, o_pos, pair_i, pair_j, pair_coef, radius,
-              exact_arm):
+def _mid_pair(c, state, half_velocity, n, half, at, contacts, radius, exact_arm):
     """Mid-step slip rate of pair contact c [m/s] (0 without tangential stiffness)."""
-    if pair_coef[c, 1] <= 0.0:
+    if contacts.pair_coef[c, 1] <= 0.0:
         return 0.0
-    i = pair_i[c]
-    j = pair_j[c]
+    i = contacts.pair_i[c]
+    j = contacts.pair_j[c]
+    pos = at.position
     # mid-step positions (s_n + s_n+1)/2 = s_n+1 - dt/2 v_h
-    dx = (y[o_pos + 2 * j] - half * half_velocity[2 * j]) \
-        - (y[o_pos + 2 * i] - half * half_velocity[2 * i])
-    dz = (y[o_pos + 2 * j + 1] - half * half_velocity[2 * j + 1]) \
-        - (y[o_pos + 2 * i + 1] - half * half_velocity[2 * i + 1])
-    return _pair_slip_rate(dx, dz, radius[i] + radius[j],
+    dx = (state[pos + 2 * j] - half * half_velocity[2 * j]) \
+        - (state[pos + 2 * i] - half * half_velocity[2 * i])
+    dy = (state[pos + 2 * j + 1] - half * half_velocity[2 * j + 1]) \
+        - (state[pos + 2 * i + 1] - half * half_velocity[2 * i + 1])
+    return _pair_slip_rate(dx, dy, radius[i] + radius[j],
                            half_velocity[2 * i] - half_velocity[2 * j],
                            half_velocity[2 * i + 1] - half_velocity[2 * j + 1],
                            half_velocity[2 * n + i], half_velocity[2 * n + j],
@@ -161,49 +172,44 @@ def _mid_pair(c, y, half_velocity, n, half, o_pos, pair_i, pair_j, pair_coef, ra
 
 
 @jit(inline="always")
-def _mid_wall(q, y, half_velocity, n, half, o_pos, wall_of, wall_particle, wall_coef,
-              wall_point, wall_normal, radius, exact_arm):
+def _mid_wall(q, state, half_velocity, n, half, at, contacts, bodies, exact_arm):
     """Mid-step slip rate of wall contact q [m/s] (0 without tangential stiffness)."""
-    if wall_coef[q, 1] <= 0.0:
+    if contacts.wall_coef[q, 1] <= 0.0:
         return 0.0
-    i = wall_particle[q]
-    w = wall_of[q]
-    dist = (y[o_pos + 2 * i] - half * half_velocity[2 * i] - wall_point[w, 0]) \
-        * wall_normal[w, 0] \
-        + (y[o_pos + 2 * i + 1] - half * half_velocity[2 * i + 1] - wall_point[w, 1]) \
-        * wall_normal[w, 1]
-    return _wall_slip_rate(dist, radius[i], half_velocity[2 * i], half_velocity[2 * i + 1],
-                           half_velocity[2 * n + i], wall_normal[w, 0], wall_normal[w, 1],
-                           exact_arm)
+    i = contacts.wall_particle[q]
+    w = contacts.wall_of[q]
+    point, normal = bodies.wall_point, bodies.wall_normal
+    pos = at.position
+    dist = (state[pos + 2 * i] - half * half_velocity[2 * i] - point[w, 0]) * normal[w, 0] \
+        + (state[pos + 2 * i + 1] - half * half_velocity[2 * i + 1] - point[w, 1]) \
+        * normal[w, 1]
+    return _wall_slip_rate(dist, bodies.radius[i], half_velocity[2 * i],
+                           half_velocity[2 * i + 1], half_velocity[2 * n + i], normal[w, 0],
+                           normal[w, 1], exact_arm)
 
 
 @jit
-def midpoint_slip(y, half_velocity, n, dt, o_pos, o_ps, o_ws, pair_i, pair_j, pair_coef,
-                  wall_of, wall_particle, wall_coef, wall_point, wall_normal, radius, exact_arm):
+def midpoint_slip(state, half_velocity, n, dt, at, contacts, bodies, exact_arm):
     """Step 2: d_t += dt v_t(mid-step) for every contact, in place (after kick_drift)."""
     half = 0.5 * dt
-    for c in range(pair_i.shape[0]):
-        y[o_ps + c] += dt * _mid_pair(c, y, half_velocity, n, half, o_pos, pair_i, pair_j,
-                                      pair_coef, radius, exact_arm)
-    for q in range(wall_of.shape[0]):
-        y[o_ws + q] += dt * _mid_wall(q, y, half_velocity, n, half, o_pos, wall_of,
-                                      wall_particle, wall_coef, wall_point, wall_normal,
-                                      radius, exact_arm)
+    for c in range(contacts.pair_i.shape[0]):
+        state[at.pair_slip + c] += dt * _mid_pair(c, state, half_velocity, n, half, at,
+                                                  contacts, bodies.radius, exact_arm)
+    for q in range(contacts.wall_of.shape[0]):
+        state[at.wall_slip + q] += dt * _mid_wall(q, state, half_velocity, n, half, at,
+                                                  contacts, bodies, exact_arm)
 
 
 @jit(parallel=True)
-def midpoint_slip_parallel(y, half_velocity, n, dt, o_pos, o_ps, o_ws, pair_i, pair_j,
-                           pair_coef, wall_of, wall_particle, wall_coef, wall_point,
-                           wall_normal, radius, exact_arm):
+def midpoint_slip_parallel(state, half_velocity, n, dt, at, contacts, bodies, exact_arm):
     """:func:`midpoint_slip` on threads."""
     half = 0.5 * dt
-    for c in prange(pair_i.shape[0]):
-        y[o_ps + c] += dt * _mid_pair(c, y, half_velocity, n, half, o_pos, pair_i, pair_j,
-                                      pair_coef, radius, exact_arm)
-    for q in prange(wall_of.shape[0]):
-        y[o_ws + q] += dt * _mid_wall(q, y, half_velocity, n, half, o_pos, wall_of,
-                                      wall_particle, wall_coef, wall_point, wall_normal,
-                                      radius, exact_arm)
+    for c in prange(contacts.pair_i.shape[0]):
+        state[at.pair_slip + c] += dt * _mid_pair(c, state, half_velocity, n, half, at,
+                                                  contacts, bodies.radius, exact_arm)
+    for q in prange(contacts.wall_of.shape[0]):
+        state[at.wall_slip + q] += dt * _mid_wall(q, state, half_velocity, n, half, at,
+                                                  contacts, bodies, exact_arm)
 
 
 @jit(inline="always")
@@ -225,88 +231,89 @@ def _pre_truncation_rates(slip_before, slip_after, slip_rate, overlap, rate_n, k
 
 
 @jit
-def truncation_rates(y, dy, slip_before, n, o_pos, o_vel, o_ps, o_ws, pair_i, pair_j,
-                     pair_coef, wall_of, wall_particle, wall_coef, wall_point, wall_normal,
-                     radius, correction):
-    """correction[0:2] = summed (D_c', W_K') at untruncated minus truncated slips [W].
+def truncation_rates(state, deriv, slip_before, at, contacts, bodies):
+    """(D_c', W_K') summed at untruncated minus truncated slips [W].
 
     slip_before: (P + Q,) the slips before the evaluation truncated them; only
     contacts whose slip the truncation changed to a non-zero limit count (an
     opened contact, reset to 0, has no spring and no rates).
     """
+    pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef = contacts
+    radius, _, _, wall_point, wall_normal = bodies
+    pos, vel = at.position, at.velocity
     n_pairs = pair_i.shape[0]
     extra_dc = 0.0
     extra_wk = 0.0
     for c in range(n_pairs):
-        after = y[o_ps + c]
+        after = state[at.pair_slip + c]
         before = slip_before[c]
         if after == before or after == 0.0:
             continue
         i = pair_i[c]
         j = pair_j[c]
-        dx = y[o_pos + 2 * j] - y[o_pos + 2 * i]
-        dz = y[o_pos + 2 * j + 1] - y[o_pos + 2 * i + 1]
-        dist = math.sqrt(dx * dx + dz * dz)
+        dx = state[pos + 2 * j] - state[pos + 2 * i]
+        dy = state[pos + 2 * j + 1] - state[pos + 2 * i + 1]
+        dist = math.sqrt(dx * dx + dy * dy)
         overlap = radius[i] + radius[j] - dist
-        rate_n = ((y[o_vel + 2 * i] - y[o_vel + 2 * j]) * dx
-                  + (y[o_vel + 2 * i + 1] - y[o_vel + 2 * j + 1]) * dz) / dist
-        dc, wk = _pre_truncation_rates(before, after, dy[o_ps + c], overlap, rate_n,
-                                       pair_coef[c, 1])
+        rate_n = ((state[vel + 2 * i] - state[vel + 2 * j]) * dx
+                  + (state[vel + 2 * i + 1] - state[vel + 2 * j + 1]) * dy) / dist
+        dc, wk = _pre_truncation_rates(before, after, deriv[at.pair_slip + c], overlap,
+                                       rate_n, pair_coef[c, 1])
         extra_dc += dc
         extra_wk += wk
     for q in range(wall_of.shape[0]):
-        after = y[o_ws + q]
+        after = state[at.wall_slip + q]
         before = slip_before[n_pairs + q]
         if after == before or after == 0.0:
             continue
         i = wall_particle[q]
         w = wall_of[q]
-        dist = (y[o_pos + 2 * i] - wall_point[w, 0]) * wall_normal[w, 0] \
-            + (y[o_pos + 2 * i + 1] - wall_point[w, 1]) * wall_normal[w, 1]
-        rate_n = -(y[o_vel + 2 * i] * wall_normal[w, 0] + y[o_vel + 2 * i + 1] * wall_normal[w, 1])
-        dc, wk = _pre_truncation_rates(before, after, dy[o_ws + q], radius[i] - dist, rate_n,
-                                       wall_coef[q, 1])
+        dist = (state[pos + 2 * i] - wall_point[w, 0]) * wall_normal[w, 0] \
+            + (state[pos + 2 * i + 1] - wall_point[w, 1]) * wall_normal[w, 1]
+        rate_n = -(state[vel + 2 * i] * wall_normal[w, 0]
+                   + state[vel + 2 * i + 1] * wall_normal[w, 1])
+        dc, wk = _pre_truncation_rates(before, after, deriv[at.wall_slip + q],
+                                       radius[i] - dist, rate_n, wall_coef[q, 1])
         extra_dc += dc
         extra_wk += wk
-    correction[0] = extra_dc
-    correction[1] = extra_wk
+    return extra_dc, extra_wk
 
 
 # --------------------------------------------------------------------------
 # The time loop
 # --------------------------------------------------------------------------
 @jit
-def _record(y, step, n, o_pos, o_vel, o_ang, o_om, o_led, mass, inertia, sensor_every,
-            output_every, front, back, energy, worst, sensor_force, energy_out, state_pos,
-            state_vel, state_ang, state_om, initial_energy, overlap_limit, ledger_tolerance):
+def _record(state, step, at, bodies, schedule, probe, outputs):
     """Samples and outputs of step ``step`` (after its evaluation); returns a dem status.
 
-    The kinetic energies and ledger terms are taken from y after the velocity
-    correction; PE and E_s (energy[2:4]) from the step's evaluation.
+    The kinetic energies and ledger terms are taken from the state after the
+    velocity correction; PE and E_s (energy[2:4]) from the step's evaluation.
     """
-    if step % sensor_every == 0:
-        dem.store_energy(y, n, o_vel, o_om, o_led, mass, inertia, energy[2], energy[3], energy)
-    return dem.record_step(y, step, n, o_pos, o_vel, o_ang, o_om, sensor_every, output_every,
-                           front, back, energy, worst, sensor_force, energy_out, state_pos,
-                           state_vel, state_ang, state_om, initial_energy, overlap_limit,
-                           ledger_tolerance)
+    energy = probe.energy
+    if step % schedule.sensor_every == 0:
+        dem.store_energy(state, at, bodies.mass, bodies.inertia, energy[2], energy[3], energy)
+    return dem.record_step(state, step, at, schedule, probe, outputs)
 
 
 @jit
-def integrate(y, carry, n, pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef,
-              wall_point, wall_normal, radius, mass, inertia, coulomb_total, exact_arm,
-              dt, step, step_end, total_steps, sensor_every, output_every,
-              reference, half_skin_sq, sensor_slot, x0,
-              sensor_force, energy_out, state_pos, state_vel, state_ang, state_om,
-              initial_energy, overlap_limit, ledger_tolerance,
-              threaded, pair_start, pair_contact, wall_start, sensors):
-    """Advance y by velocity Verlet from ``step`` towards ``step_end`` (fixed dt [s]).
+def _keep_rates(carry, deriv, n, at):
+    """carry <- the evaluation's accelerations, angular accelerations and ledger rates."""
+    for k in range(2 * n):
+        carry[k] = deriv[at.velocity + k]
+    for p in range(n):
+        carry[2 * n + p] = deriv[at.omega + p]
+    for k in range(4):
+        carry[3 * n + k] = deriv[at.ledger + k]
 
-    Arguments and outputs as :func:`dem.integrate`, plus: carry (3N + 4,)
-    the last evaluation's accelerations and ledger rates (filled at step 0,
-    kept between calls); threaded: use ``parallel.evaluate`` and the threaded
-    vector updates, with pair_start, pair_contact, wall_start and sensors as
-    ``parallel.evaluate`` takes them (ignored, may be empty, when serial).
+
+@jit
+def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, reference,
+              outputs, threaded, incidence):
+    """Advance ``state`` by velocity Verlet from ``step`` towards schedule.step_end.
+
+    Arguments and outputs as :func:`granchan.kernels.rk4.integrate`, plus
+    carry (3N + 4,): the last evaluation's accelerations and ledger rates
+    (filled at step 0, kept between calls).
 
     Order: at step 0, one evaluation at the initial state (truncating, and
     sampling/outputting step 0). Then per step: (1) if a particle moved more
@@ -317,100 +324,69 @@ def integrate(y, carry, n, pair_i, pair_j, pair_coef, wall_of, wall_particle, wa
     stability checks and outputs of the new step.
     Returns (status, step reached, largest overlap / R over the samples).
     """
-    n_pairs = pair_i.shape[0]
-    n_wall = wall_of.shape[0]
-    o_pos, o_vel, o_ang, o_om, o_ps, o_ws, o_led, total = dem.layout(n, n_pairs, n_wall)
-    n_sensors = sensor_force.shape[1]
-    dy = np.zeros(total)
+    n = bodies.radius.shape[0]
+    n_contacts = contacts.pair_i.shape[0] + contacts.wall_of.shape[0]
+    at = dem.layout(n, contacts.pair_i.shape[0], contacts.wall_of.shape[0])
+    n_sensors = outputs.sensor_force.shape[1]
+    deriv = np.zeros(at.total)
     half_velocity = np.zeros(3 * n)
-    slip_before = np.zeros(n_pairs + n_wall)
-    correction = np.zeros(2)
-    scratch = n_pairs + n_wall if threaded else 0
-    force = np.zeros((scratch, parallel.N_FORCE))
-    ledger = np.zeros((scratch, parallel.N_LEDGER))
-    active = np.zeros(scratch, np.int8)
-    front = np.zeros(n_sensors)
-    back = np.zeros(n_sensors)
-    energy = np.zeros(dem.N_ENERGY)
-    worst = np.zeros(1)
+    slip_before = np.zeros(n_contacts)
+    scratch = parallel.new_scratch(contacts, threaded)
+    probe = dem.Probe(np.zeros(n_sensors), np.zeros(n_sensors), np.zeros(dem.N_ENERGY),
+                      np.zeros(1))
     deepest = 0.0
-    position = y[o_pos:o_vel].reshape(n, 2)
+    position = state[at.position:at.velocity].reshape(n, 2)
+    dt = schedule.dt
     half = 0.5 * dt
     if step == 0:
         if threaded:
-            parallel.evaluate(y, dy, n, pair_i, pair_j, pair_coef, wall_of, wall_particle,
-                              wall_coef, wall_point, wall_normal, radius, mass, inertia,
-                              coulomb_total, exact_arm, True, True, sensor_slot, x0, front,
-                              back, energy, worst, pair_start, pair_contact, wall_start,
-                              sensors, force, ledger, active)
+            parallel.evaluate(state, deriv, contacts, bodies, options, True, True, sensing,
+                              probe, incidence, scratch)
         else:
-            dem.evaluate(y, dy, n, pair_i, pair_j, pair_coef, wall_of, wall_particle,
-                         wall_coef, wall_point, wall_normal, radius, mass, inertia,
-                         coulomb_total, exact_arm, True, True, sensor_slot, x0, front, back,
-                         energy, worst)
-        for k in range(2 * n):
-            carry[k] = dy[o_vel + k]
-        for p in range(n):
-            carry[2 * n + p] = dy[o_om + p]
-        for k in range(4):
-            carry[3 * n + k] = dy[o_led + k]
-        deepest = worst[0]
-        status = _record(y, 0, n, o_pos, o_vel, o_ang, o_om, o_led, mass, inertia,
-                         sensor_every, output_every, front, back, energy, worst, sensor_force, energy_out,
-                         state_pos, state_vel, state_ang, state_om, initial_energy,
-                         overlap_limit, ledger_tolerance)
+            dem.evaluate(state, deriv, contacts, bodies, options, True, True, sensing, probe)
+        _keep_rates(carry, deriv, n, at)
+        deepest = probe.worst[0]
+        status = _record(state, 0, at, bodies, schedule, probe, outputs)
         if status != dem.DONE:
             return status, 0, deepest
-    while step < step_end:
-        if dem.max_displacement_sq(position, reference) > half_skin_sq:
+    while step < schedule.step_end:
+        if dem.max_displacement_sq(position, reference) > schedule.half_skin_sq:
             return dem.REBUILD, step, deepest
         if threaded:
-            kick_drift_parallel(y, carry, half_velocity, n, dt, o_pos, o_vel, o_ang, o_om)
-            midpoint_slip_parallel(y, half_velocity, n, dt, o_pos, o_ps, o_ws, pair_i, pair_j,
-                                   pair_coef, wall_of, wall_particle, wall_coef, wall_point,
-                                   wall_normal, radius, exact_arm)
+            kick_drift_parallel(state, carry, half_velocity, n, dt, at)
+            midpoint_slip_parallel(state, half_velocity, n, dt, at, contacts, bodies,
+                                   options.exact_arm)
         else:
-            kick_drift(y, carry, half_velocity, n, dt, o_pos, o_vel, o_ang, o_om)
-            midpoint_slip(y, half_velocity, n, dt, o_pos, o_ps, o_ws, pair_i, pair_j,
-                          pair_coef, wall_of, wall_particle, wall_coef, wall_point,
-                          wall_normal, radius, exact_arm)
+            kick_drift(state, carry, half_velocity, n, dt, at)
+            midpoint_slip(state, half_velocity, n, dt, at, contacts, bodies, options.exact_arm)
         for k in range(4):
-            y[o_led + k] += half * carry[3 * n + k]
-        for k in range(n_pairs + n_wall):
-            slip_before[k] = y[o_ps + k]
-        sample = (step + 1) % sensor_every == 0
+            state[at.ledger + k] += half * carry[3 * n + k]
+        for k in range(n_contacts):
+            slip_before[k] = state[at.pair_slip + k]
+        sample = (step + 1) % schedule.sensor_every == 0
         if threaded:
-            parallel.evaluate(y, dy, n, pair_i, pair_j, pair_coef, wall_of, wall_particle,
-                              wall_coef, wall_point, wall_normal, radius, mass, inertia,
-                              coulomb_total, exact_arm, True, sample, sensor_slot, x0, front,
-                              back, energy, worst, pair_start, pair_contact, wall_start,
-                              sensors, force, ledger, active)
-            correct_parallel(y, dy, carry, half_velocity, n, dt, o_vel, o_om)
+            parallel.evaluate(state, deriv, contacts, bodies, options, True, sample, sensing,
+                              probe, incidence, scratch)
         else:
-            dem.evaluate(y, dy, n, pair_i, pair_j, pair_coef, wall_of, wall_particle,
-                         wall_coef, wall_point, wall_normal, radius, mass, inertia,
-                         coulomb_total, exact_arm, True, sample, sensor_slot, x0, front, back,
-                         energy, worst)
-            correct(y, dy, carry, half_velocity, n, dt, o_vel, o_om)
-        truncation_rates(y, dy, slip_before, n, o_pos, o_vel, o_ps, o_ws, pair_i, pair_j,
-                         pair_coef, wall_of, wall_particle, wall_coef, wall_point, wall_normal,
-                         radius, correction)
-        y[o_led + 2] += half * correction[0]
-        y[o_led + 3] += half * correction[1]
+            dem.evaluate(state, deriv, contacts, bodies, options, True, sample, sensing, probe)
+        if threaded:
+            correct_parallel(state, deriv, carry, half_velocity, n, dt, at)
+        else:
+            correct(state, deriv, carry, half_velocity, n, dt, at)
+        extra_dc, extra_wk = truncation_rates(state, deriv, slip_before, at, contacts, bodies)
+        state[at.ledger + 2] += half * extra_dc
+        state[at.ledger + 3] += half * extra_wk
         for k in range(4):
-            y[o_led + k] += half * dy[o_led + k]
-            carry[3 * n + k] = dy[o_led + k]
+            state[at.ledger + k] += half * deriv[at.ledger + k]
+            carry[3 * n + k] = deriv[at.ledger + k]
         step += 1
         if sample:
-            deepest = max(deepest, worst[0])
-        status = _record(y, step, n, o_pos, o_vel, o_ang, o_om, o_led, mass, inertia,
-                         sensor_every, output_every, front, back, energy, worst, sensor_force,
-                         energy_out, state_pos, state_vel, state_ang, state_om, initial_energy,
-                         overlap_limit, ledger_tolerance)
+            deepest = max(deepest, probe.worst[0])
+        status = _record(state, step, at, bodies, schedule, probe, outputs)
         if status != dem.DONE:
             return status, step, deepest
     return dem.DONE, step, deepest
 
 
-# these kernels compile in dem's and parallel's: their caches must follow those files
-parallel.stamp_with_sources(globals(), dem, parallel, _jit, sys.modules[__name__])
+# these kernels compile in dem's, law's and parallel's: their caches must follow those files
+_jit.stamp_with_sources(globals(), dem, law, parallel, _jit, sys.modules[__name__])
