@@ -29,8 +29,6 @@ GRAPH = architecture.import_graph()
 # once its exception is gone, so that its entry is removed with it.
 LONG_MODULES = {
     "granchan.fitting.fit": "the fitting engineer splits fit.py in this round (issue 10)",
-    "granchan.kernels.dem": "the kernel engineer reorganises kernels/ in this round (issue 10)",
-    "granchan.kernels.verlet": "the kernel engineer reorganises kernels/ in this round (issue 10)",
 }
 # Where every function is at most MAX_FUNCTION_LINES lines (or says why, and is listed here)
 SHORT_FUNCTION_AREAS = ("granchan.model", "granchan.batch", "granchan.report",
