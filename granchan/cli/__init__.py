@@ -11,5 +11,6 @@ from granchan.cli import export as _export  # noqa: F401  (`granchan export`)
 from granchan.cli import fit as _fit  # noqa: F401  (`granchan fit`, `granchan synth`)
 from granchan.cli import analysis as _analysis  # noqa: F401  (`granchan waves`, `granchan energy`)
 from granchan.cli import plot as _plot  # noqa: F401  (`granchan plot`, `granchan animate`)
+from granchan.cli import lammps as _lammps  # noqa: F401  (`granchan lammps`)
 
 __all__ = ["app", "main"]
