@@ -110,3 +110,19 @@ clean-figures:  ## remove the figure images and the run cache (keeps figures/REP
 clean:  ## remove runs and caches (keeps .venv)
 	rm -rf runs .pytest_cache
 	find granchan -name '__pycache__' -type d -prune -exec rm -rf {} +
+
+# --- LAMMPS (granchan lammps; docs/lammps.md) ----------------------------------
+# The LAMMPS tests run in CI: `make test` installs Debian's lammps (and its mpirun)
+# where `lmp` is missing (CI runs as root with Debian's mirror).
+.PHONY: lammps bench-lammps
+lammps:  ## install LAMMPS (Debian's lammps package) if `lmp` is not on PATH
+	@command -v lmp >/dev/null 2>&1 || { \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq lammps >/dev/null; }
+	@command -v lmp >/dev/null 2>&1 || { echo "make lammps: could not install LAMMPS (lmp)"; exit 1; }
+
+test test-fast test-slow: | lammps
+
+bench-lammps: $(STAMP) lammps  ## cost per bead per step, granchan vs LAMMPS on 1 and 2 MPI ranks (docs/lammps.md)
+	$(PY) benchmarks/lammps.py

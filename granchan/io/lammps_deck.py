@@ -270,8 +270,13 @@ def _ids(particles) -> list[str]:
 
 def _wall_lines(config: Config, packing: Packing, types: np.ndarray, materials) -> list[str]:
     """Groups and fixes of the walls: one fix per (wall, bead material) (a fix has one model)."""
-    lines = []
+    lines = [f"group type{t} type {t}" for t in range(1, len(materials) + 1)]
     passes = packing.wall_passes_striker
+    if passes is not None and passes.any():
+        # the precompression stop holds the beads, not the striker (granchan.model.precompress)
+        lines.append("group striker id 1")
+        lines += [f"group type{t}_beads subtract type{t} striker"
+                  for t in range(1, len(materials) + 1)]
     for w in range(len(packing.wall_point)):
         (px, py), (nx, ny) = packing.wall_point[w], packing.wall_normal[w]
         if abs(ny) == 0.0 and abs(nx) == 1.0:
@@ -279,20 +284,18 @@ def _wall_lines(config: Config, packing: Packing, types: np.ndarray, materials) 
         elif abs(nx) == 0.0 and abs(ny) == 1.0:
             where = f"yplane {num(py)} NULL" if ny > 0 else f"yplane NULL {num(py)}"
         else:
-            lines.append(f"region wall{w} plane {num(px)} {num(py)} 0.0 {num(nx)} {num(ny)} 0.0 side in")
+            lines.append(f"region wall{w} plane {num(px)} {num(py)} 0.0 {num(nx)} {num(ny)} "
+                         "0.0 side in")
             where = f"region wall{w}"
         style = "wall/gran" if where.startswith(("xplane", "yplane")) else "wall/gran/region"
         for t, material in enumerate(materials, start=1):
-            members = np.flatnonzero(types == t)
-            if passes is not None and passes[w]:
-                members = members[members != 0]  # the precompression stop lets the striker by
-            if members.size == 0:
-                continue
-            group = f"wall{w}_type{t}"
-            lines += [f"group {group} id {chunk}" for chunk in _ids(members)]
+            stop = passes is not None and passes[w]
+            if stop and np.all(np.flatnonzero(types == t) == 0):
+                continue  # a material only the striker has
+            group = f"type{t}_beads" if stop else f"type{t}"
             model = wall_model(config, packing, w, material)
             for k, words in enumerate(model.parts()):
-                lines.append(f"fix {group}_{k} {group} {style} granular {words} {where}")
+                lines.append(f"fix wall{w}_type{t}_{k} {group} {style} granular {words} {where}")
     return lines
 
 
