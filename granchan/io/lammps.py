@@ -64,7 +64,7 @@ def export_deck(config: Config, folder: str | Path) -> Deck:
     folder.mkdir(parents=True, exist_ok=True)
     packing = packing_of(config)
     types, materials = deck.material_types(packing)
-    box = deck._box(packing, config)
+    box = deck.simulation_box(packing, config)
     data = deck.write_data(folder / deck.DATA, packing, types, len(materials), box)
     script = write_text(folder / deck.DECK, deck.deck_text(config, packing, types, materials))
     write_text(folder / CONFIG_FILE, config.toml)
@@ -120,7 +120,8 @@ def run_deck(folder: str | Path, ranks: int = 1, timeout: float | None = None) -
         errors = [line for line in (log + done.stdout + done.stderr).splitlines()
                   if "ERROR" in line]
         reason = errors[-1].strip() if errors else f"exit status {done.returncode}"
-        raise LammpsError(f"{folder / deck.DECK}: LAMMPS failed: {reason} (see {folder / LOG_FILE})")
+        raise LammpsError(f"{folder / deck.DECK}: LAMMPS failed: {reason} "
+                          f"(see {folder / LOG_FILE})")
     match = re.search(r"Loop time of ([0-9.eE+-]+) on", log)
     return float(match.group(1)) if match else float("nan")
 

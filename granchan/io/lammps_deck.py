@@ -1,8 +1,9 @@
 """granchan's contact model as LAMMPS ``pair_style granular`` / ``fix wall/gran`` coefficients,
 and the input deck (``in.granchan`` + ``data.granchan``) that runs an experiment in LAMMPS.
 
-Derived from the sources of LAMMPS stable 29 Sep 2021 (Debian's ``lammps``
-20220106, src/GRANULAR/pair_granular.cpp and fix_wall_gran.cpp). Per contact,
+Derived from LAMMPS's src/GRANULAR/pair_granular.cpp and fix_wall_gran.cpp
+(the releases around stable 29 Sep 2021, Debian's ``lammps`` 20220106) and
+checked against that installed binary (tests/test_lammps.py). Per contact,
 with ``delta`` the overlap, ``a = sqrt(R* delta)`` and ``meff = m_i m_j/(m_i+m_j)``
 (the particle's mass at a wall):
 
@@ -193,7 +194,8 @@ def model_differences(config: Config, packing: Packing) -> list[str]:
     """Where the deck cannot give granchan's model exactly: one sentence each."""
     contact = config.contact
     notes = ["LAMMPS's velocity Verlet feeds the half-step velocity to the dashpots (granchan's "
-             "Verlet the predicted full-step one): a first-order difference in dt, damped runs only.",
+             "Verlet the predicted full-step one): a first-order difference in dt, damped runs "
+             "only.",
              "state angles are not tracked by LAMMPS (written as NaN); of the energy terms only "
              "the kinetic ones (translational, rotational) come from LAMMPS, the rest are NaN."]
     if contact.tangential:
@@ -207,10 +209,12 @@ def model_differences(config: Config, packing: Packing) -> list[str]:
         if contact.rotational_damping > 0.0:
             notes.append("the tangential dashpot is a second granular instance (LAMMPS caps "
                          "spring + dashpot together, granchan the spring alone); its cap is 0 "
-                         "while the normal force is clamped at 0, where granchan keeps the dashpot.")
+                         "while the normal force is clamped at 0, where granchan keeps the "
+                         "dashpot.")
             if contact.axial_damping == 0.0:
                 notes.append(f"a_t > 0 with a_n = 0: LAMMPS's tangential dashpot is a multiple "
-                             f"of the normal one, so the deck adds a_n = {NORMAL_DAMPING_FLOOR:g} a_t.")
+                             "of the normal one, so the deck adds "
+                             f"a_n = {NORMAL_DAMPING_FLOOR:g} a_t.")
     return notes
 
 
@@ -231,7 +235,7 @@ def sensing_beads(packing: Packing) -> np.ndarray:
     return np.unique(np.concatenate([sensors, *[np.asarray(n, np.int64) for n in near]]))
 
 
-def _box(packing: Packing, config: Config) -> np.ndarray:
+def simulation_box(packing: Packing, config: Config) -> np.ndarray:
     """[[xlo, xhi], [ylo, yhi]]: the packing, the walls' points and a margin of travel."""
     points = np.vstack([packing.position, packing.wall_point.reshape(-1, 2)])
     speed = float(np.abs(packing.velocity).max()) if packing.size else 0.0
@@ -249,7 +253,8 @@ def write_data(path: Path, packing: Packing, types: np.ndarray, n_types: int,
     density = packing.mass / (4.0 / 3.0 * math.pi * packing.radius**3)
     lines = ["granchan packing (granchan lammps)", "", f"{packing.size} atoms",
              f"{n_types} atom types", "",
-             f"{num(box[0, 0])} {num(box[0, 1])} xlo xhi", f"{num(box[1, 0])} {num(box[1, 1])} ylo yhi",
+             f"{num(box[0, 0])} {num(box[0, 1])} xlo xhi",
+             f"{num(box[1, 0])} {num(box[1, 1])} ylo yhi",
              "-0.5 0.5 zlo zhi", "", "Atoms # sphere", ""]
     for p in range(packing.size):
         x, y = packing.position[p]
@@ -328,7 +333,8 @@ def deck_text(config: Config, packing: Packing, types: np.ndarray, materials) ->
               "compute kinetic all ke", "compute rotation all erotate/sphere",
               "variable kinetic equal c_kinetic", "variable rotation equal c_rotation",
               f'fix energy all print {solver.sensor_every} "$(step) ${{kinetic}} ${{rotation}}" '
-              f'file {ENERGY_FILE} screen no title "# step translational_kinetic rotational_kinetic"',
+              f"file {ENERGY_FILE} screen no "
+              'title "# step translational_kinetic rotational_kinetic"',
               f"dump state all custom {solver.output_every} {STATE_DUMP} id x y vx vy omegaz",
               "dump_modify state sort id format float %.17g"]
     sensing = sensing_beads(packing)
