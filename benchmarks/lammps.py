@@ -4,8 +4,9 @@
                                 [--check] [--check-beads 1e5]
 
 Cost: a ``hex-packing`` of about N beads (rows = 100 when N >= 1e5, else
-square), struck at 0.55 m/s, dt = 5e-8 s, sensor_every = 10, one saved
-state at each end. granchan: RK4 and Verlet, 1 and 2 threads, best of two
+square), the paper's full model, struck at 0.55 m/s, dt = 5e-8 s,
+sensor_every = 10, only the initial state saved (a 10^6-bead state dump
+would dominate a short run). granchan: RK4 and Verlet, 1 and 2 threads, best of two
 runs of S steps after a one-step set-up, (t_S - t_1)/((S - 1) N). LAMMPS
 (the exported deck, ``granchan lammps``): its own "Loop time" of S steps
 (setup excluded, the sensor dumps included) / (S N), on 1 and 2 MPI ranks.
@@ -35,7 +36,8 @@ from granchan.io.lammps import lammps_experiment, read_lammps_output
 from granchan.model.config import load_config
 from granchan.simulate import simulate
 
-STEPS = {1e4: 200, 1e5: 40, 1e6: 10}
+STEPS = {1e4: 200, 1e5: 40, 1e6: 20}
+NO_STATES = 1000  # output_every = NO_STATES x steps: only the initial state is saved
 
 
 def packing_text(n: float, dt: float, integrator: str = "verlet", threads: int = 1) -> str:
@@ -50,7 +52,7 @@ def granchan_cost(n: float, integrator: str, threads: int, steps: int) -> float:
     """[ns] per bead per step."""
     text = packing_text(n, 5e-8, integrator, threads)
     config = load_config(text=text, overrides={"solver.duration": steps * 5e-8,
-                                               "solver.output_every": steps})
+                                               "solver.output_every": NO_STATES * steps})
     one = config.with_overrides({"solver.duration": 5e-8, "solver.output_every": 1})
     simulate(one)  # compiles/loads the kernels, builds nothing we keep
     start = time.perf_counter()
@@ -68,7 +70,7 @@ def lammps_cost(n: float, ranks: int, steps: int, folder: Path) -> float:
     """[ns] per bead per step (LAMMPS's loop time)."""
     config = load_config(text=packing_text(n, 5e-8),
                          overrides={"solver.duration": steps * 5e-8,
-                                    "solver.output_every": steps})
+                                    "solver.output_every": NO_STATES * steps})
     deck, _, loop_time = lammps_experiment(config, folder, run=True, ranks=ranks)
     return loop_time / (steps * deck.packing.size) * 1e9
 

@@ -108,6 +108,9 @@ def run_deck(folder: str | Path, ranks: int = 1, timeout: float | None = None) -
     loop time LAMMPS reports [s]. LammpsError (one line, the log's last error) on failure."""
     folder = Path(folder)
     prefix, env = mpi_command(ranks)
+    for stale in (deck.SENSOR_DUMP, deck.SENSING_DUMP, deck.STATE_DUMP, deck.ENERGY_FILE,
+                  RUN_FILE, LOG_FILE):  # never read a previous run's output as this one's
+        (folder / stale).unlink(missing_ok=True)
     command = prefix + [find_lammps(), "-in", deck.DECK, "-log", LOG_FILE, "-screen", "none",
                         "-nocite"]
     try:
