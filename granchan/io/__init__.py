@@ -4,5 +4,8 @@
 - :mod:`~granchan.io.runfile`: :class:`~granchan.io.runfile.Run`, the one run
   type, and the HDF5 run file (write, read, version);
 - :mod:`~granchan.io.export`: XDMF, VTK, CSV and LAMMPS-dump exports of a run file;
-- :mod:`~granchan.io.measured`: the measured-data CSV formats ``granchan fit`` reads.
+- :mod:`~granchan.io.measured`: the measured-data CSV formats ``granchan fit`` reads;
+- :mod:`~granchan.io.lammps`: an experiment as a LAMMPS deck, run, read back into a run
+  file (:mod:`~granchan.io.lammps_deck`: coefficients and deck;
+  :mod:`~granchan.io.lammps_dumps`: LAMMPS's dumps).
 """
