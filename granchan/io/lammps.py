@@ -5,7 +5,7 @@
 ``config.toml`` (the resolved config, so the output can be read back later);
 ``run_deck(folder, ranks)`` runs ``lmp`` (``mpirun -np N lmp`` for N > 1) in
 the folder; ``read_lammps_output(config, folder)`` turns the dumps
-(granchan.io.lammps_dumps) into a RunResult, written as a granchan run file
+(granchan.io.lammps_dumps) into a :class:`~granchan.io.runfile.Run`, written as a granchan run file
 with root attribute ``engine = "lammps"`` by :func:`lammps_experiment`.
 """
 
@@ -24,12 +24,11 @@ from granchan.errors import GranchanError, InputError
 from granchan.io import lammps_deck as deck
 from granchan.io.atomic import write_text
 from granchan.io.lammps_dumps import read_energy, read_sensor_forces, read_states
-from granchan.io.runfile import write_run
+from granchan.io.runfile import Run, write_run
 from granchan.kernels.dem import ENERGY_TERMS
 from granchan.model.config import Config
 from granchan.model.geometry import Packing, build_packing
 from granchan.model.precompress import precompress
-from granchan.simulate import RunResult
 
 CONFIG_FILE = "config.toml"
 LOG_FILE = "log.lammps"
@@ -130,8 +129,8 @@ def run_deck(folder: str | Path, ranks: int = 1, timeout: float | None = None) -
 
 
 def read_lammps_output(config: Config, folder: str | Path,
-                       packing: Packing | None = None) -> RunResult:
-    """The RunResult of a finished LAMMPS run of ``config``'s deck in ``folder``."""
+                       packing: Packing | None = None) -> Run:
+    """The Run of a finished LAMMPS run of ``config``'s deck in ``folder``."""
     folder = Path(folder)
     packing = packing if packing is not None else packing_of(config)
     solver = config.solver
@@ -150,8 +149,8 @@ def read_lammps_output(config: Config, folder: str | Path,
     energy["translational_kinetic"], energy["rotational_kinetic"] = kinetic, rotation
     # E0 is all kinetic when the packing starts barely touching; LAMMPS gives no PE
     initial = kinetic[0] + rotation[0] if packing.static_load == 0.0 else float("nan")
-    return RunResult(
-        packing=packing, dt=solver.dt, duration=total * solver.dt, steps=total,
+    return Run(
+        config=config, packing=packing, dt=solver.dt, duration=total * solver.dt, steps=total,
         time=state_steps * solver.dt, position=position, velocity=velocity,
         angle=np.full(omega.shape, np.nan), omega=omega,
         sensor_time=sample_steps * solver.dt, sensor_force=sensor_force, energy=energy,
