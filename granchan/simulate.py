@@ -9,7 +9,8 @@ and fits call too. Order of one run (see also ``kernels.rk4.integrate``):
    coefficients (granchan.model.contact);
 2. integrate in chunks (for the progress callback); a chunk ends early when
    a particle has moved half a skin, and the lists are then rebuilt with
-   the tangential displacements of surviving contacts carried over;
+   the tangential displacements and Thornton histories of surviving
+   contacts carried over;
 3. within a step: stage-1 force evaluation (with Coulomb truncation and
    sensor/energy sampling on sample steps, state output on output steps),
    stages 2-4, update;
@@ -66,13 +67,18 @@ class _Contacts:
         self.wall_options = dict(friction=contact.wall_friction,
                                  wall_stiffness=contact.wall_tangential_stiffness,
                                  wall_damping=contact.wall_tangential_damping)
+        if contact.normal == "thornton":  # else the rows get d_y = inf: Hertz
+            self.pair_options["yield_pressure"] = packing.yield_pressure
+            self.wall_options.update(yield_pressure=packing.yield_pressure,
+                                     wall_yield_pressure=packing.wall_yield_pressure)
         self.skin = SKIN_FRACTION * float(packing.radius.min())
         self.pair_i = self.pair_j = np.empty(0, np.int64)
         self.wall_of = self.wall_particle = np.empty(0, np.int64)
-        self.pair_slip = np.empty(0)
-        self.wall_slip = np.empty(0)
+        self.pair_slip = self.wall_slip = np.empty(0)
+        self.pair_history = self.wall_history = np.empty(0)
 
-    def rebuild(self, position: np.ndarray, pair_slip: np.ndarray, wall_slip: np.ndarray):
+    def rebuild(self, position: np.ndarray, pair_slip: np.ndarray, wall_slip: np.ndarray,
+                pair_history: np.ndarray, wall_history: np.ndarray):
         p = self.packing
         n = p.size
         pair_i, pair_j = build_pairs(position, p.radius, self.skin)
@@ -83,9 +89,13 @@ class _Contacts:
             keep = ~((wall_particle == 0) & p.wall_passes_striker[wall_of])
             wall_of, wall_particle = wall_of[keep], wall_particle[keep]
         self.pair_slip = carry_over(self.pair_i, self.pair_j, pair_slip, pair_i, pair_j, n)
+        self.pair_history = carry_over(self.pair_i, self.pair_j, pair_history, pair_i, pair_j,
+                                       n)
         n_walls = max(len(p.wall_point), 1)
         self.wall_slip = carry_over(self.wall_particle, self.wall_of, wall_slip,
                                     wall_particle, wall_of, n_walls)
+        self.wall_history = carry_over(self.wall_particle, self.wall_of, wall_history,
+                                       wall_particle, wall_of, n_walls)
         self.pair_i, self.pair_j = pair_i, pair_j
         self.wall_of, self.wall_particle = wall_of, wall_particle
         self.pair_coef = pair_coefficients(p.radius, p.mass, p.youngs_modulus, p.poisson_ratio,
@@ -180,10 +190,12 @@ def simulate(config: Config, packing: Packing | None = None,
     sensing = dem.Sensing(sensor_slot, x0, sensors)
 
     contacts = _Contacts(packing, config)
-    contacts.rebuild(packing.position, np.empty(0), np.empty(0))
+    contacts.rebuild(packing.position, *[np.empty(0)] * 4)
     motion = np.concatenate([packing.position.ravel(), packing.velocity.ravel(),
                              np.zeros(n), packing.omega])
-    state = np.concatenate([motion, contacts.pair_slip, contacts.wall_slip, np.zeros(4)])
+    state = np.concatenate([motion, contacts.pair_slip, contacts.wall_slip,
+                            contacts.pair_history, contacts.wall_history,
+                            np.zeros(dem.N_LEDGER)])
     half_skin_sq = (0.5 * contacts.skin) ** 2
 
     stepper = _Stepper(config, packing)
@@ -205,9 +217,13 @@ def simulate(config: Config, packing: Packing | None = None,
             at = dem.layout(n, len(contacts.pair_i), len(contacts.wall_of))
             ledger = state[at.ledger:at.total].copy()
             contacts.rebuild(state[at.position:at.velocity].reshape(n, 2).copy(),
-                             state[at.pair_slip:at.wall_slip], state[at.wall_slip:at.ledger])
+                             state[at.pair_slip:at.wall_slip],
+                             state[at.wall_slip:at.pair_history],
+                             state[at.pair_history:at.wall_history],
+                             state[at.wall_history:at.ledger])
             state = np.concatenate([state[:at.pair_slip], contacts.pair_slip,
-                                    contacts.wall_slip, ledger])
+                                    contacts.wall_slip, contacts.pair_history,
+                                    contacts.wall_history, ledger])
             rebuilds += 1
         if recorder is not None and status in (dem.DONE, dem.REBUILD):
             recorder.record(step, state, contacts)

@@ -116,12 +116,13 @@ def _perturbed_state(text):
     cfg = load_config(text=text)
     pk = build_packing(cfg)
     contacts = _Contacts(pk, cfg)
-    contacts.rebuild(pk.position, np.empty(0), np.empty(0))
+    contacts.rebuild(pk.position, *[np.empty(0)] * 4)
     n, p, q = pk.size, len(contacts.pair_i), len(contacts.wall_of)
     rng = np.random.default_rng(7)
     y = np.concatenate([(pk.position + rng.normal(0, 2e-5, (n, 2))).ravel(),
                         rng.normal(0, 0.3, 2 * n), rng.normal(0, 1, n), rng.normal(0, 30, n),
-                        rng.normal(0, 3e-6, p), rng.normal(0, 3e-6, q), rng.random(4)])
+                        rng.normal(0, 3e-6, p), rng.normal(0, 3e-6, q), np.zeros(p + q),
+                        rng.random(dem.N_LEDGER)])
     return pk, contacts, y
 
 

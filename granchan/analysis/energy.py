@@ -41,12 +41,13 @@ LEDGER_TERMS = {
     "tangential_damping_loss": +1.0,
     "friction_loss": +1.0,
     "stiffness_work": -1.0,
+    "plastic_loss": +1.0,  # Thornton's plastic work W_p (docs/plasticity.md); 0 for Hertz
 }
 
 # Series of energy_series, in the order tables show them.
 SERIES = ("translational", "translational_kinetic", "normal_elastic", "rotational_kinetic",
           "tangential_elastic", "mechanical", "normal_damping_loss", "tangential_damping_loss",
-          "friction_loss", "dissipated", "stiffness_work", "total")
+          "friction_loss", "plastic_loss", "dissipated", "stiffness_work", "total")
 
 # How far a requested time may lie outside the samples (round-off), relative to the span.
 _TIME_SLACK = 1e-9
@@ -67,11 +68,11 @@ def energy_series(run) -> dict[str, np.ndarray]:
     Keys: "time" [s]; the kernel's terms "translational_kinetic" (KE),
     "normal_elastic" (PE), "rotational_kinetic", "tangential_elastic" (E_s),
     "normal_damping_loss" (D_n), "tangential_damping_loss" (D_t),
-    "friction_loss" (D_c), "stiffness_work" (W_K); and
+    "friction_loss" (D_c), "stiffness_work" (W_K), "plastic_loss" (W_p); and
     "translational" = KE + PE (the paper's Eqs 19 + 20, Figs 9-11),
     "mechanical" = KE + KE_rot + PE + E_s (what the particles hold),
-    "dissipated" = D_n + D_t + D_c,
-    "total" = KE + KE_rot + PE + E_s + D_n + D_t + D_c - W_K (the ledger),
+    "dissipated" = D_n + D_t + D_c + W_p,
+    "total" = KE + KE_rot + PE + E_s + D_n + D_t + D_c - W_K + W_p (the ledger),
     "closure_error" = (total - E0) / E0 [-].
 
     run: a Run. Raises InputError if E0 is missing.
@@ -85,7 +86,7 @@ def energy_series(run) -> dict[str, np.ndarray]:
     series["mechanical"] = (series["translational"] + terms["rotational_kinetic"]
                             + terms["tangential_elastic"])
     series["dissipated"] = (terms["normal_damping_loss"] + terms["tangential_damping_loss"]
-                            + terms["friction_loss"])
+                            + terms["friction_loss"] + terms["plastic_loss"])
     series["total"] = total
     series["closure_error"] = (total - e0) / e0
     return series

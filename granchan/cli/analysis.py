@@ -35,7 +35,8 @@ ENERGY_LABELS = {
     "normal_damping_loss": "normal damping D_n",
     "tangential_damping_loss": "tangential damping D_t",
     "friction_loss": "Coulomb sliding D_c",
-    "dissipated": "dissipated D_n+D_t+D_c",
+    "plastic_loss": "plastic work W_p",
+    "dissipated": "dissipated D_n+D_t+D_c+W_p",
     "stiffness_work": "stiffness work W_K",
     "total": "ledger total (E0 = ...-W_K)",
 }

@@ -55,8 +55,11 @@ from granchan.model.contact import restitution_from_damping
 from granchan.model.geometry import Packing, build_packing
 
 SCHEMA_VERSION = 1
+# terms added later than schema 1's first files: read as zeros from an older file
+LATER_TERMS = ("plastic_loss",)
 REQUIRED = ("particles/radius", "particles/mass", "time", "state/position", "sensors/time",
-            "sensors/particle", "sensors/force") + tuple(f"energy/{t}" for t in ENERGY_TERMS)
+            "sensors/particle", "sensors/force") + tuple(
+                f"energy/{t}" for t in ENERGY_TERMS if t not in LATER_TERMS)
 
 
 @dataclass
@@ -143,7 +146,8 @@ class Run:
         e = self.energy
         return (e["translational_kinetic"] + e["rotational_kinetic"] + e["normal_elastic"]
                 + e["tangential_elastic"] + e["normal_damping_loss"]
-                + e["tangential_damping_loss"] + e["friction_loss"] - e["stiffness_work"])
+                + e["tangential_damping_loss"] + e["friction_loss"] - e["stiffness_work"]
+                + e["plastic_loss"])
 
     @property
     def closure_error(self) -> float:
@@ -248,6 +252,8 @@ def _write_datasets(f: h5py.File, result: Run) -> None:
     put("particles/initial_omega", packing.omega, "rad/s")
     put("walls/normal_compliance", packing.wall_normal_compliance.reshape(-1), "1/Pa")
     put("walls/shear_compliance", packing.wall_shear_compliance.reshape(-1), "1/Pa")
+    put("particles/yield_pressure", packing.yield_pressure, "Pa")
+    put("walls/yield_pressure", packing.wall_yield_pressure.reshape(-1), "Pa")
     if result.contacts is not None:  # output.contacts
         write_contacts(f, result.contacts, put)
 
@@ -310,7 +316,8 @@ def read_run(path: str | Path, *, states: bool = True) -> Run:
             angle=get("state/angle") if states else np.zeros((0, n)),
             omega=get("state/omega") if states else np.zeros((0, n)),
             sensor_time=get("sensors/time"), sensor_force=get("sensors/force"),
-            energy={t: get(f"energy/{t}") for t in ENERGY_TERMS},
+            energy={t: get(f"energy/{t}") if f"energy/{t}" in f
+                    else np.zeros(len(f["energy/translational_kinetic"])) for t in ENERGY_TERMS},
             initial_energy=float(f["energy"].attrs.get("initial_energy", np.nan)),
             contacts=contacts_of(f),
         )
@@ -346,4 +353,8 @@ def _read_packing(f: h5py.File, config: Config) -> Packing:
                         else None),
         material_names=material_names, wall_passes_striker=passes,
         static_load=float(f.attrs.get("static_load", 0.0)),
+        # older files: no yield (inf), as the Packing's default
+        yield_pressure=get("particles/yield_pressure") if has("particles/yield_pressure")
+        else None,
+        wall_yield_pressure=get("walls/yield_pressure") if has("walls/yield_pressure") else None,
     )

@@ -15,18 +15,19 @@ from granchan.kernels._jit import jit
 
 
 @jit
-def contact_list(y, n, pair_i, pair_j, pair_coef, radius, coulomb_total, exact_arm):
+def contact_list(y, n, n_wall, pair_i, pair_j, pair_coef, radius, coulomb_total, exact_arm):
     """Touching pairs of the candidate list (pair_i, pair_j) at the state ``y``.
 
     y: the integrated state vector (layout of :func:`granchan.kernels.dem.layout`,
-    with the pair slips of this candidate list); pair_coef (P, 5) its rows.
+    with the pair slips and histories of this candidate list and n_wall wall
+    contacts); pair_coef (P, 9) its rows.
     Returns (index (C,) int64 into the candidate list, normal force (C,) [N]
     (>= 0, pushes the beads apart), tangential force (C,) [N] (along
     t = (-n_y, n_x), n from i to j; the force on i is -f_n n - f_t t),
     overlap (C,) [m]).
     """
     n_pairs = pair_i.shape[0]
-    at = dem.layout(n, n_pairs, 0)
+    at = dem.layout(n, n_pairs, n_wall)
     index = np.empty(n_pairs, np.int64)
     normal = np.empty(n_pairs)
     tangential = np.empty(n_pairs)
@@ -45,8 +46,9 @@ def contact_list(y, n, pair_i, pair_j, pair_coef, radius, coulomb_total, exact_a
             overlap, nx, ny, y[at.velocity + 2 * i] - y[at.velocity + 2 * j],
             y[at.velocity + 2 * i + 1] - y[at.velocity + 2 * j + 1],
             arm_i * y[at.omega + i] + arm_j * y[at.omega + j], y[at.pair_slip + c],
-            pair_coef[c, 0], pair_coef[c, 1], pair_coef[c, 2], pair_coef[c, 3], pair_coef[c, 4],
-            coulomb_total, True, False)
+            y[at.pair_history + c], pair_coef[c, 0], pair_coef[c, 1], pair_coef[c, 2],
+            pair_coef[c, 3], pair_coef[c, 4], pair_coef[c, 5], pair_coef[c, 6],
+            pair_coef[c, 7], pair_coef[c, 8], coulomb_total, True, False)
         index[count] = c
         normal[count] = result[0]
         tangential[count] = result[1]

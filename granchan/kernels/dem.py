@@ -3,14 +3,17 @@
 The integrated state is one flat float64 vector ``state`` (see :func:`layout`):
 
     [ position (2N) | velocity (2N) | angle (N) | omega (N) |
-      pair slip d_t (P) | wall slip d_t (Q) | ledger (4) ]
+      pair slip d_t (P) | wall slip d_t (Q) | pair history (P) | wall history (Q) |
+      ledger (5) ]
 
-with positions and velocities as (x, y) per particle (z is the spin axis)
-and the ledger's integrated terms D_n, D_t, D_c, W_K [J] (normal damping,
-tangential damping and Coulomb sliding losses, stiffness-change work).
+with positions and velocities as (x, y) per particle (z is the spin axis),
+each contact's Thornton history (its largest overlap so far [m]; rate 0, set
+at step start with the slip truncation: docs/plasticity.md) and the ledger's
+integrated terms D_n, D_t, D_c, W_K, W_p [J] (normal damping, tangential
+damping and Coulomb sliding losses, stiffness-change work, plastic work).
 Integrating the ledger with the same integrator as the motion makes each
 term the integral of its own rate, so closure of
-``E0 = KE + KE_rot + PE + E_s + D_n + D_t + D_c - W_K`` is a real check.
+``E0 = KE + KE_rot + PE + E_s + D_n + D_t + D_c - W_K + W_p`` is a real check.
 
 The contact law itself is :mod:`granchan.kernels.law`; the time loops are
 :mod:`granchan.kernels.rk4` and :mod:`granchan.kernels.verlet`. Kernels take
@@ -25,8 +28,8 @@ safe), built by ``granchan.simulate``:
 - :data:`Schedule` the time step, step range, sampling and stability limits;
 - :data:`Outputs` the preallocated sample and state arrays.
 
-A contact that has opened (d_n <= 0) has its d_t reset to 0 at the start of
-the next step (its spring energy is 0 there, since K(0) = 0).
+A contact that has opened (d_n <= 0) has its d_t and its history reset to 0
+at the start of the next step (its spring energy is 0 there, since K(0) = 0).
 """
 
 import math
@@ -43,14 +46,16 @@ DONE, REBUILD, NOT_FINITE, OVERLAP, LEDGER = 0, 1, 2, 3, 4
 # Columns of an energy sample.
 ENERGY_TERMS = ("translational_kinetic", "rotational_kinetic", "normal_elastic",
                 "tangential_elastic", "normal_damping_loss", "tangential_damping_loss",
-                "friction_loss", "stiffness_work")
+                "friction_loss", "stiffness_work", "plastic_loss")
 N_ENERGY = len(ENERGY_TERMS)
 FRICTION_LOSS = 2  # index of D_c within the ledger block
+N_LEDGER = 5  # D_n, D_t, D_c, W_K, W_p: the integrated ledger terms
 
 # Where each block starts in the state vector, and its total length.
 Layout = namedtuple("Layout", ["position", "velocity", "angle", "omega", "pair_slip",
-                               "wall_slip", "ledger", "total"])
-# pair_i, pair_j (P,) int64; pair_coef (P, 5); wall_of, wall_particle (Q,) int64; wall_coef (Q, 5)
+                               "wall_slip", "pair_history", "wall_history", "ledger", "total"])
+# pair_i, pair_j (P,) int64; pair_coef (P, 9); wall_of, wall_particle (Q,) int64;
+# wall_coef (Q, 9) (rows of granchan.model.contact)
 ContactList = namedtuple("ContactList", ["pair_i", "pair_j", "pair_coef", "wall_of",
                                          "wall_particle", "wall_coef"])
 # radius, mass, inertia (N,); wall_point, wall_normal (W, 2), the normal pointing inwards
@@ -78,8 +83,11 @@ def layout(n, n_pairs, n_wall):
     """Offsets of the state's blocks (a :data:`Layout`) for N particles, P pairs, Q walls."""
     pair_slip = 6 * n
     wall_slip = pair_slip + n_pairs
-    ledger = wall_slip + n_wall
-    return Layout(0, 2 * n, 4 * n, 5 * n, pair_slip, wall_slip, ledger, ledger + 4)
+    pair_history = wall_slip + n_wall
+    wall_history = pair_history + n_pairs
+    ledger = wall_history + n_wall
+    return Layout(0, 2 * n, 4 * n, 5 * n, pair_slip, wall_slip, pair_history, wall_history,
+                  ledger, ledger + N_LEDGER)
 
 
 def new_probe(n_sensors):
@@ -92,7 +100,8 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     """Derivative ``deriv`` of ``state`` (one RK4 stage); optionally truncate and sample.
 
     truncate: first apply the step-start Coulomb truncation / opened-contact
-      reset to ``state`` in place (booking removed spring energy to D_c).
+      reset and the history update to ``state`` in place (booking removed
+      spring energy to D_c).
     sample: also fill probe.front/back (S,) [N] (x-force on each sensor bead
       from beads initially ahead / behind it) and probe.energy (N_ENERGY,) [J],
       and probe.worst[0] = largest overlap / radius.
@@ -115,6 +124,7 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     rate_dt = 0.0
     rate_dc = 0.0
     rate_wk = 0.0
+    rate_pl = 0.0
     elastic = 0.0
     spring = 0.0
     deepest = 0.0
@@ -127,23 +137,29 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         i = pair_i[c]
         j = pair_j[c]
         slot = at.pair_slip + c
+        held = at.pair_history + c
+        deriv[held] = 0.0
         dx = state[pos + 2 * j] - state[pos + 2 * i]
         dy = state[pos + 2 * j + 1] - state[pos + 2 * i + 1]
         reach = radius[i] + radius[j]
         if dx * dx + dy * dy >= reach * reach:
             if truncate and state[slot] != 0.0:
                 state[slot] = 0.0
+            if truncate and state[held] != 0.0:
+                state[held] = 0.0
             deriv[slot] = 0.0
             continue
         _, overlap, fx, fy, torque_i, torque_j, slip, slip_rate, booked, r_dn, r_dt, r_dc, \
-            r_wk, pe, es = law.pair_law(
+            r_wk, pe, es, history, r_pl = law.pair_law(
                 dx, dy, state[vel + 2 * i] - state[vel + 2 * j],
                 state[vel + 2 * i + 1] - state[vel + 2 * j + 1], state[om + i], state[om + j],
-                state[slot], radius[i], radius[j], pair_coef[c, 0], pair_coef[c, 1],
-                pair_coef[c, 2], pair_coef[c, 3], pair_coef[c, 4], coulomb_total, exact_arm,
-                truncate, False)
+                state[slot], state[held], radius[i], radius[j], pair_coef[c, 0],
+                pair_coef[c, 1], pair_coef[c, 2], pair_coef[c, 3], pair_coef[c, 4],
+                pair_coef[c, 5], pair_coef[c, 6], pair_coef[c, 7], pair_coef[c, 8],
+                coulomb_total, exact_arm, truncate, False)
         if truncate:
             state[slot] = slip
+            state[held] = history
             if booked != 0.0:
                 state[led + FRICTION_LOSS] += booked
         deriv[slot] = slip_rate
@@ -151,6 +167,7 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         rate_dt += r_dt
         rate_dc += r_dc
         rate_wk += r_wk
+        rate_pl += r_pl
         elastic += pe
         spring += es
         deriv[vel + 2 * i] -= fx
@@ -169,6 +186,8 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         i = wall_particle[q]
         w = wall_of[q]
         slot = at.wall_slip + q
+        held = at.wall_history + q
+        deriv[held] = 0.0
         x = state[pos + 2 * i]
         y = state[pos + 2 * i + 1]
         dist = (x - wall_point[w, 0]) * wall_normal[w, 0] + (y - wall_point[w, 1]) \
@@ -176,16 +195,20 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         if radius[i] - dist <= 0.0:
             if truncate and state[slot] != 0.0:
                 state[slot] = 0.0
+            if truncate and state[held] != 0.0:
+                state[held] = 0.0
             deriv[slot] = 0.0
             continue
         _, overlap, fx, fy, torque_i, _, slip, slip_rate, booked, r_dn, r_dt, r_dc, r_wk, \
-            pe, es = law.wall_law(
+            pe, es, history, r_pl = law.wall_law(
                 x, y, state[vel + 2 * i], state[vel + 2 * i + 1], state[om + i], state[slot],
-                radius[i], wall_point[w, 0], wall_point[w, 1], wall_normal[w, 0],
+                state[held], radius[i], wall_point[w, 0], wall_point[w, 1], wall_normal[w, 0],
                 wall_normal[w, 1], wall_coef[q, 0], wall_coef[q, 1], wall_coef[q, 2],
-                wall_coef[q, 3], wall_coef[q, 4], coulomb_total, exact_arm, truncate, False)
+                wall_coef[q, 3], wall_coef[q, 4], wall_coef[q, 5], wall_coef[q, 6],
+                wall_coef[q, 7], wall_coef[q, 8], coulomb_total, exact_arm, truncate, False)
         if truncate:
             state[slot] = slip
+            state[held] = history
             if booked != 0.0:
                 state[led + FRICTION_LOSS] += booked
         deriv[slot] = slip_rate
@@ -193,6 +216,7 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         rate_dt += r_dt
         rate_dc += r_dc
         rate_wk += r_wk
+        rate_pl += r_pl
         elastic += pe
         spring += es
         deriv[vel + 2 * i] -= fx
@@ -211,6 +235,7 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     deriv[led + 1] = rate_dt
     deriv[led + 2] = rate_dc
     deriv[led + 3] = rate_wk
+    deriv[led + 4] = rate_pl
     if sample:
         store_energy(state, at, mass, inertia, elastic, spring, energy)
         worst[0] = deepest
@@ -248,7 +273,7 @@ def store_energy(state, at, mass, inertia, elastic, spring, energy):
     energy[1] = rotation
     energy[2] = elastic
     energy[3] = spring
-    for k in range(4):
+    for k in range(N_LEDGER):
         energy[4 + k] = state[at.ledger + k]
 
 
@@ -296,9 +321,10 @@ def record_step(state, step, at, schedule, probe, outputs):
 
 @jit
 def ledger_total(energy):
-    """KE + KE_rot + PE + E_s + D_n + D_t + D_c - W_K [J] for one energy sample."""
+    """KE + KE_rot + PE + E_s + D_n + D_t + D_c - W_K + W_p [J] for one energy sample
+    (W_p last: 0 for Hertz, so the sum is the Hertz ledger's bit for bit)."""
     return energy[0] + energy[1] + energy[2] + energy[3] + energy[4] + energy[5] \
-        + energy[6] - energy[7]
+        + energy[6] - energy[7] + energy[8]
 
 
 @jit(inline="always")

@@ -1,12 +1,16 @@
 """The contact law: the one source of the pair and wall forces every kernel inlines.
 
-Contact rows are ``[A, K_coef, cn_coef, ct_coef, mu]`` (granchan.model.contact).
+Contact rows are ``[A, K_coef, cn_coef, ct_coef, mu, d_y, F_y, k_p, c_r]``
+(granchan.model.contact; the last four are Thornton's elastic-plastic
+constants, d_y = inf for Hertz: :mod:`granchan.kernels.plastic`).
 In-plane axes are x and y; z is the spin axis (docs/model.md).
 
 Per contact (Eqs 1-16):
   d_n = R_i + R_j - |s_j - s_i|, n = (s_j - s_i)/|.|, t = (-n_y, n_x)
   d_n' = (v_i - v_j).n,  v_t = (v_i - v_j).t + a_i w_i + a_j w_j
-  f_n = max(A d^1.5 + cn_coef d^0.25 d_n', 0)             (Eq 3, 5; never pulls)
+  f_n = max(F_e + cn_coef d_e^0.25 d_n', 0)               (Eq 3, 5; never pulls)
+    with the elastic force F_e and elastic overlap d_e of plastic.normal_elastic
+    (Hertz: F_e = A d^1.5, d_e = d)
   f_el = K d_t, K = K_coef d^0.5, capped at mu |F_n|        (Eq 9-11)
   f_t = f_el + ct_coef d^0.25 v_t                           (Eq 9, 12)
   force on i: -f_n n - f_t t; on j the opposite; torque on i: -a_i f_t (Eq 18)
@@ -19,6 +23,10 @@ the limit) and the spring energy removed is booked to D_c. Within a step,
 D_c' = (mu |F_n| sign(d_t) - K d_t) v_t, the part of the slip work the
 capped force does not pass on to the spring; the stage derivatives stay
 continuous across the cap, so RK4 keeps its order while a contact slides.
+
+Thornton's history (the largest overlap the contact reached, docs/plasticity.md)
+is updated with the slip truncation, at the start of every step: it becomes
+max(history, d); within a step the law reads max(history, d) itself.
 
 With ``branch_free`` the law is evaluated without branches on the
 contact's values (selects instead of ``if``), so that the ensemble kernel (:mod:`granchan.kernels.ensemble`)
@@ -35,37 +43,45 @@ counting on every call.
 
 import math
 
+from granchan.kernels import plastic
 from granchan.kernels._jit import jit
 
 
 @jit(inline="always")
-def contact_law(overlap, nx, ny, rvx, rvy, spin, slip, hertz, k_coef, cn_coef, ct_coef, mu,
-                coulomb_total, truncate, branch_free):
+def contact_law(overlap, nx, ny, rvx, rvy, spin, slip, history, hertz, k_coef, cn_coef,
+                ct_coef, mu, yield_overlap, yield_force, plastic_slope, recovery, coulomb_total,
+                truncate, branch_free):
     """One touching contact's law (Eqs 3, 5, 9-12) given its geometry.
 
     overlap > 0 [m]; (nx, ny) the unit normal from i to j; (rvx, rvy) = v_i - v_j
     [m/s]; spin: (a_i w_i + a_j w_j), the rotational part of the slip rate
-    [m/s]; slip: the stored tangential displacement d_t [m]; hertz ... mu: the
-    contact's coefficient row. With ``truncate`` the step-start Coulomb
-    truncation is applied to the slip first. ``branch_free`` (a constant at
+    [m/s]; slip: the stored tangential displacement d_t [m]; history: the
+    largest overlap reached (Thornton) [m]; hertz ... recovery: the contact's
+    coefficient row. With ``truncate`` the step-start Coulomb truncation is
+    applied to the slip first and the history is raised to the overlap. ``branch_free`` (a constant at
     each call site) computes the tangential part also without K and selects
     zeros (for the ensemble kernel's vector lanes); the results are the same.
     Returns f_normal, f_tangent [N] (force on i is -f_n n - f_t t), the slip
     after truncation [m], its rate d_t' [m/s], the spring energy the
     truncation removed [J] (booked to D_c by the caller), the ledger rates
     (normal damping, tangential damping, sliding, W_K) [W] and the elastic
-    energies PE, E_s [J].
+    energies PE, E_s [J], then the history after the update [m] and the
+    plastic work rate W_p' [W].
     """
     tx = -ny
     ty = nx
     rate_n = rvx * nx + rvy * ny
     root = math.sqrt(overlap)
-    quarter = math.sqrt(root)
-    f_elastic = hertz * overlap * root
+    # Hertz (d_y = inf): F_e = A d^1.5, d_e = d, PE = 2/5 A d^2.5, the same bits as ever
+    f_elastic, elastic_overlap, elastic, plastic_factor = plastic.normal_elastic(
+        overlap, history, hertz, yield_overlap, yield_force, plastic_slope, recovery)
+    rate_pl = plastic_factor * rate_n
+    if truncate:
+        history = overlap if overlap > history else history
+    quarter = math.sqrt(math.sqrt(elastic_overlap))  # the damper sees the elastic overlap
     f_normal = f_elastic + cn_coef * quarter * rate_n
     f_normal = 0.0 if f_normal < 0.0 else f_normal  # a contact never pulls
     rate_dn = (f_normal - f_elastic) * rate_n
-    elastic = 0.4 * f_elastic * overlap  # 2/5 A d^2.5
     # tangential part, only with K > 0: a branch in the scalar kernels (most
     # contacts of many models have no K), a select of zeros with ``branch_free``
     tangential = k_coef > 0.0
@@ -106,7 +122,7 @@ def contact_law(overlap, nx, ny, rvx, rvy, spin, slip, hertz, k_coef, cn_coef, c
             rate_wk = t_wk
             spring = 0.5 * stiffness * t_slip * t_slip
     return (f_normal, f_tangent, slip, slip_rate, booked, rate_dn, rate_dt, rate_dc, rate_wk,
-            elastic, spring)
+            elastic, spring, history, rate_pl)
 
 
 @jit(inline="always")
@@ -125,37 +141,42 @@ def pair_geometry(dx, dy, radius_i, radius_j, exact_arm):
 
 
 @jit(inline="always")
-def pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, radius_i, radius_j, hertz, k_coef,
-             cn_coef, ct_coef, mu, coulomb_total, exact_arm, truncate, branch_free):
+def pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, history, radius_i, radius_j, hertz,
+             k_coef, cn_coef, ct_coef, mu, yield_overlap, yield_force, plastic_slope, recovery,
+             coulomb_total, exact_arm, truncate, branch_free):
     """A pair's geometry and law: (dx, dy) = s_j - s_i [m], (rvx, rvy) = v_i - v_j [m/s].
 
     Returns touch, overlap [m], the force on j (fx, fy) [N] (on i: minus it),
     the torque magnitudes a_i f_t, a_j f_t [N m] (each bead's spin derivative
-    gets minus its own), then slip ... spring as :func:`contact_law`. A pair
-    that does not touch returns touch False and zeros (its slip unchanged).
+    gets minus its own), then slip ... rate_pl as :func:`contact_law`. A pair
+    that does not touch returns touch False and zeros (its slip and history
+    unchanged).
     """
     touch, overlap, nx, ny, arm_i, arm_j = pair_geometry(dx, dy, radius_i, radius_j, exact_arm)
-    f_n, f_t, slip_out, slip_rate, booked, r_dn, r_dt, r_dc, r_wk, pe, es = contact_law(
-        overlap, nx, ny, rvx, rvy, arm_i * omega_i + arm_j * omega_j, slip, hertz, k_coef,
-        cn_coef, ct_coef, mu, coulomb_total, truncate, branch_free)
+    f_n, f_t, slip_out, slip_rate, booked, r_dn, r_dt, r_dc, r_wk, pe, es, history_out, \
+        r_pl = contact_law(overlap, nx, ny, rvx, rvy, arm_i * omega_i + arm_j * omega_j, slip,
+                           history, hertz, k_coef, cn_coef, ct_coef, mu, yield_overlap,
+                           yield_force, plastic_slope, recovery, coulomb_total, truncate,
+                           branch_free)
     fx = f_n * nx - f_t * ny
     fy = f_n * ny + f_t * nx
     if not touch:
         return (False, 0.0, 0.0, 0.0, 0.0, 0.0, slip, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                0.0)
+                0.0, history, 0.0)
     return (True, overlap, fx, fy, arm_i * f_t, arm_j * f_t, slip_out, slip_rate, booked,
-            r_dn, r_dt, r_dc, r_wk, pe, es)
+            r_dn, r_dt, r_dc, r_wk, pe, es, history_out, r_pl)
 
 
 @jit(inline="always")
-def wall_law(x, y, vx, vy, omega, slip, radius, point_x, point_y, normal_x, normal_y, hertz,
-             k_coef, cn_coef, ct_coef, mu, coulomb_total, exact_arm, truncate, branch_free):
+def wall_law(x, y, vx, vy, omega, slip, history, radius, point_x, point_y, normal_x, normal_y,
+             hertz, k_coef, cn_coef, ct_coef, mu, yield_overlap, yield_force, plastic_slope,
+             recovery, coulomb_total, exact_arm, truncate, branch_free):
     """A bead-wall contact's geometry and law: bead at (x, y) [m] with velocity (vx, vy),
     wall through (point_x, point_y) with inward unit normal (normal_x, normal_y).
 
     Returns touch, overlap [m], the force (fx, fy) [N] the bead pushes the
     wall with (on the bead: minus it), the torque magnitude a f_t [N m], 0.0,
-    then slip ... spring as :func:`contact_law` (the layout of :func:`pair_law`).
+    then slip ... rate_pl as :func:`contact_law` (the layout of :func:`pair_law`).
     """
     dist = (x - point_x) * normal_x + (y - point_y) * normal_y
     overlap = radius - dist
@@ -164,13 +185,14 @@ def wall_law(x, y, vx, vy, omega, slip, radius, point_x, point_y, normal_x, norm
     nx = -normal_x  # from the centre towards the wall
     ny = -normal_y
     arm = radius - 0.5 * overlap_safe if exact_arm else radius
-    f_n, f_t, slip_out, slip_rate, booked, r_dn, r_dt, r_dc, r_wk, pe, es = contact_law(
-        overlap_safe, nx, ny, vx, vy, arm * omega, slip, hertz, k_coef, cn_coef, ct_coef, mu,
-        coulomb_total, truncate, branch_free)
+    f_n, f_t, slip_out, slip_rate, booked, r_dn, r_dt, r_dc, r_wk, pe, es, history_out, \
+        r_pl = contact_law(overlap_safe, nx, ny, vx, vy, arm * omega, slip, history, hertz,
+                           k_coef, cn_coef, ct_coef, mu, yield_overlap, yield_force,
+                           plastic_slope, recovery, coulomb_total, truncate, branch_free)
     fx = f_n * nx - f_t * ny
     fy = f_n * ny + f_t * nx
     if not touch:
         return (False, 0.0, 0.0, 0.0, 0.0, 0.0, slip, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                0.0)
+                0.0, history, 0.0)
     return (True, overlap, fx, fy, arm * f_t, 0.0, slip_out, slip_rate, booked, r_dn, r_dt,
-            r_dc, r_wk, pe, es)
+            r_dc, r_wk, pe, es, history_out, r_pl)

@@ -42,8 +42,9 @@ from granchan.kernels._jit import jit
 # Columns of a contact's force row and ledger row.
 FX, FY, TORQUE_I, TORQUE_J = range(4)
 N_FORCE = 4
-SLIP, BOOKING, SLIP_RATE, RATE_DN, RATE_DT, RATE_DC, RATE_WK, ELASTIC, SPRING = range(9)
-N_LEDGER = 9
+SLIP, BOOKING, SLIP_RATE, RATE_DN, RATE_DT, RATE_DC, RATE_WK, ELASTIC, SPRING, RATE_PL = \
+    range(10)
+N_LEDGER = 10
 
 # Each particle's contacts: pair_start (N + 1,), pair_contact (2P,) (see incidence),
 # wall_start (N + 1,) (see wall_incidence)
@@ -106,7 +107,7 @@ def new_scratch(contacts, threaded):
 
 @jit(inline="always")
 def _store(force, flat, c, slip, slip_rate, booked, fx, fy, torque_i, torque_j, r_dn, r_dt,
-           r_dc, r_wk, pe, es):
+           r_dc, r_wk, pe, es, r_pl):
     """One touching contact's results into its rows.
 
     flat: the ledger rows as one vector (see evaluate), row c at N_LEDGER c.
@@ -125,6 +126,7 @@ def _store(force, flat, c, slip, slip_rate, booked, fx, fy, torque_i, torque_j, 
     flat[row + RATE_WK] = r_wk
     flat[row + ELASTIC] = pe
     flat[row + SPRING] = es
+    flat[row + RATE_PL] = r_pl
 
 
 @jit(parallel=True)
@@ -146,6 +148,7 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     at = dem.layout(n, n_pairs, n_wall)
     pos, vel, om, pair_slip, wall_slip = at.position, at.velocity, at.omega, at.pair_slip, \
         at.wall_slip
+    pair_history, wall_history = at.pair_history, at.wall_history
     # Each contact's slip, truncation booking and slip rate go to its own
     # ledger row (no races); the booking is added to D_c in phase 3, in the
     # serial kernel's order. Phase 1 touches the ledger only through ``flat``:
@@ -158,25 +161,29 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         i = pair_i[c]
         j = pair_j[c]
         touch, overlap, fx, fy, torque_i, torque_j, slip, slip_rate, booked, r_dn, r_dt, \
-            r_dc, r_wk, pe, es = law.pair_law(
+            r_dc, r_wk, pe, es, history, r_pl = law.pair_law(
                 state[pos + 2 * j] - state[pos + 2 * i],
                 state[pos + 2 * j + 1] - state[pos + 2 * i + 1],
                 state[vel + 2 * i] - state[vel + 2 * j],
                 state[vel + 2 * i + 1] - state[vel + 2 * j + 1], state[om + i], state[om + j],
-                state[pair_slip + c], radius[i], radius[j], pair_coef[c, 0], pair_coef[c, 1],
-                pair_coef[c, 2], pair_coef[c, 3], pair_coef[c, 4], coulomb_total, exact_arm,
-                truncate, False)
+                state[pair_slip + c], state[pair_history + c], radius[i], radius[j],
+                pair_coef[c, 0], pair_coef[c, 1], pair_coef[c, 2], pair_coef[c, 3],
+                pair_coef[c, 4], pair_coef[c, 5], pair_coef[c, 6], pair_coef[c, 7],
+                pair_coef[c, 8], coulomb_total, exact_arm, truncate, False)
+        deriv[pair_history + c] = 0.0
         if not touch:
             if truncate:
                 state[pair_slip + c] = 0.0
+                state[pair_history + c] = 0.0
             deriv[pair_slip + c] = 0.0
             active[c] = 0
             continue
         active[c] = 1
         state[pair_slip + c] = slip
+        state[pair_history + c] = history
         deriv[pair_slip + c] = slip_rate
         _store(force, flat, c, slip, slip_rate, booked, fx, fy, torque_i, torque_j, r_dn,
-               r_dt, r_dc, r_wk, pe, es)
+               r_dt, r_dc, r_wk, pe, es, r_pl)
         if sample:
             deepest = max(deepest, overlap / min(radius[i], radius[j]))
     for q in prange(n_wall):
@@ -184,23 +191,28 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         i = wall_particle[q]
         w = wall_of[q]
         touch, overlap, fx, fy, torque_i, _, slip, slip_rate, booked, r_dn, r_dt, r_dc, \
-            r_wk, pe, es = law.wall_law(
+            r_wk, pe, es, history, r_pl = law.wall_law(
                 state[pos + 2 * i], state[pos + 2 * i + 1], state[vel + 2 * i],
-                state[vel + 2 * i + 1], state[om + i], state[wall_slip + q], radius[i],
-                wall_point[w, 0], wall_point[w, 1], wall_normal[w, 0], wall_normal[w, 1],
-                wall_coef[q, 0], wall_coef[q, 1], wall_coef[q, 2], wall_coef[q, 3],
-                wall_coef[q, 4], coulomb_total, exact_arm, truncate, False)
+                state[vel + 2 * i + 1], state[om + i], state[wall_slip + q],
+                state[wall_history + q], radius[i], wall_point[w, 0], wall_point[w, 1],
+                wall_normal[w, 0], wall_normal[w, 1], wall_coef[q, 0], wall_coef[q, 1],
+                wall_coef[q, 2], wall_coef[q, 3], wall_coef[q, 4], wall_coef[q, 5],
+                wall_coef[q, 6], wall_coef[q, 7], wall_coef[q, 8], coulomb_total, exact_arm,
+                truncate, False)
+        deriv[wall_history + q] = 0.0
         if not touch:
             if truncate:
                 state[wall_slip + q] = 0.0
+                state[wall_history + q] = 0.0
             deriv[wall_slip + q] = 0.0
             active[c] = 0
             continue
         active[c] = 1
         state[wall_slip + q] = slip
+        state[wall_history + q] = history
         deriv[wall_slip + q] = slip_rate
         _store(force, flat, c, slip, slip_rate, booked, fx, fy, torque_i, 0.0, r_dn, r_dt,
-               r_dc, r_wk, pe, es)
+               r_dc, r_wk, pe, es, r_pl)
         if sample:
             deepest = max(deepest, overlap / radius[i])
 
@@ -258,6 +270,7 @@ def _sum_ledger(state, deriv, at, ledger, active):
     rate_dt = 0.0
     rate_dc = 0.0
     rate_wk = 0.0
+    rate_pl = 0.0
     for c in range(active.shape[0]):
         if active[c] == 0:
             continue
@@ -267,10 +280,12 @@ def _sum_ledger(state, deriv, at, ledger, active):
         rate_dt += ledger[c, RATE_DT]
         rate_dc += ledger[c, RATE_DC]
         rate_wk += ledger[c, RATE_WK]
+        rate_pl += ledger[c, RATE_PL]
     deriv[at.ledger] = rate_dn
     deriv[at.ledger + 1] = rate_dt
     deriv[at.ledger + 2] = rate_dc
     deriv[at.ledger + 3] = rate_wk
+    deriv[at.ledger + 4] = rate_pl
 
 
 @jit

@@ -18,7 +18,7 @@ accelerations a_n, alpha_n and ledger rates r_n of the evaluation at t_n:
    It first applies the Coulomb truncation and opened-contact reset, booking
    the removed spring energy to D_c, exactly as RK4's first stage does;
 4. velocity update v_n+1 = v_h + dt/2 a_n+1, w_n+1 = w_h + dt/2 alpha_n+1;
-5. ledger terms (D_n, D_t, D_c, W_K) by the trapezoid rule on their rates:
+5. ledger terms (D_n, D_t, D_c, W_K, W_p) by the trapezoid rule on their rates:
    L_n+1 = L_n + dt/2 (r_n + r_n+1).
 
 Sensor forces are those of the evaluation in step 3; the energy sample at
@@ -28,7 +28,7 @@ forces, peaks and the ledger's closure error converge as dt^2 (RK4: dt^4),
 see docs/integrators.md for measured errors against RK4.
 
 Between calls (chunks, contact-list rebuilds) the accelerations and ledger
-rates of the last evaluation are kept in ``carry`` (3N + 4 values), so a
+rates of the last evaluation are kept in ``carry`` (3N + 5 values), so a
 rebuild does not change the trajectory.
 """
 
@@ -54,8 +54,8 @@ from granchan.kernels._jit import jit
 
 @jit
 def carry_size(n):
-    """Length of the carry vector: a (2N) | alpha (N) | ledger rates (4)."""
-    return 3 * n + 4
+    """Length of the carry vector: a (2N) | alpha (N) | ledger rates (dem.N_LEDGER)."""
+    return 3 * n + dem.N_LEDGER
 
 
 # --------------------------------------------------------------------------
@@ -302,7 +302,7 @@ def _keep_rates(carry, deriv, n, at):
         carry[k] = deriv[at.velocity + k]
     for p in range(n):
         carry[2 * n + p] = deriv[at.omega + p]
-    for k in range(4):
+    for k in range(dem.N_LEDGER):
         carry[3 * n + k] = deriv[at.ledger + k]
 
 
@@ -312,7 +312,7 @@ def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, 
     """Advance ``state`` by velocity Verlet from ``step`` towards schedule.step_end.
 
     Arguments and outputs as :func:`granchan.kernels.rk4.integrate`, plus
-    carry (3N + 4,): the last evaluation's accelerations and ledger rates
+    carry (3N + 5,): the last evaluation's accelerations and ledger rates
     (filled at step 0, kept between calls).
 
     Order: at step 0, one evaluation at the initial state (truncating, and
@@ -359,7 +359,7 @@ def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, 
         else:
             kick_drift(state, carry, half_velocity, n, dt, at)
             midpoint_slip(state, half_velocity, n, dt, at, contacts, bodies, options.exact_arm)
-        for k in range(4):
+        for k in range(dem.N_LEDGER):
             state[at.ledger + k] += half * carry[3 * n + k]
         for k in range(n_contacts):
             slip_before[k] = state[at.pair_slip + k]
@@ -376,7 +376,7 @@ def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, 
         extra_dc, extra_wk = truncation_rates(state, deriv, slip_before, at, contacts, bodies)
         state[at.ledger + 2] += half * extra_dc
         state[at.ledger + 3] += half * extra_wk
-        for k in range(4):
+        for k in range(dem.N_LEDGER):
             state[at.ledger + k] += half * deriv[at.ledger + k]
             carry[3 * n + k] = deriv[at.ledger + k]
         step += 1

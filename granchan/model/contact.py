@@ -20,8 +20,15 @@ heterogeneous beads work; for identical beads they reduce to the paper's:
 
 A rigid wall has 1/E = 0 and 1/G = 0: only the bead's compliance counts.
 
-Coefficients are returned as rows ``[A, K_coef, cn_coef, ct_coef, mu]`` with
-``K = K_coef sqrt(d_n)``, ``c_n = cn_coef d_n^0.25``, ``c_t = ct_coef d_n^0.25``.
+- Thornton (1997) elastic-plastic normal law (contact.normal = "thornton",
+  docs/plasticity.md): d_y, F_y, k_p, c_r from E*, R* and the contact's
+  limiting pressure p_y = min(p_y_i, p_y_j) (a wall: min(bead, wall), a rigid
+  wall counts as inf); granchan.model.plastic. With "hertz" (or p_y = inf)
+  d_y = inf and the law is Hertz's.
+
+Coefficients are returned as rows ``[A, K_coef, cn_coef, ct_coef, mu, d_y, F_y,
+k_p, c_r]`` with ``K = K_coef sqrt(d_n)``, ``c_n = cn_coef d_e^0.25``
+(d_e the elastic overlap, d_n for Hertz), ``c_t = ct_coef d_n^0.25``.
 """
 
 from __future__ import annotations
@@ -33,9 +40,12 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from granchan.model.plastic import plastic_columns
+
 # Columns of a contact-coefficient row.
 HERTZ, MINDLIN, NORMAL_DAMPING, TANGENTIAL_DAMPING, FRICTION = range(5)
-N_COEFFICIENTS = 5
+YIELD_OVERLAP, YIELD_FORCE, PLASTIC_SLOPE, RECOVERY = range(5, 9)  # Thornton's d_y, F_y, k_p, c_r
+N_COEFFICIENTS = 9
 
 PAPER_WALL_FACTOR = 2.0 * math.sqrt(2.0)  # Eq 16 as printed / Mindlin's sphere-plane value
 
@@ -55,12 +65,26 @@ def hertz_coefficient(radius_eff, normal_compliance_sum):
     return 4.0 / 3.0 * np.sqrt(radius_eff) / normal_compliance_sum
 
 
+def _plastic(rows, e_comp, r_eff, yield_pressure):
+    """Fill the Thornton columns of ``rows`` from 1/E* = e_comp and R* (d_y = inf where
+    p_y is inf, or everywhere when yield_pressure is None)."""
+    if yield_pressure is None:
+        rows[:, YIELD_OVERLAP] = np.inf
+        return
+    e_star = 1.0 / e_comp
+    (rows[:, YIELD_OVERLAP], rows[:, YIELD_FORCE], rows[:, PLASTIC_SLOPE],
+     rows[:, RECOVERY]) = plastic_columns(e_star, r_eff, yield_pressure)
+
+
 def pair_coefficients(radius, mass, youngs_modulus, poisson_ratio, i, j, *, tangential,
-                      friction, axial_damping, rotational_damping, damping_mass):
+                      friction, axial_damping, rotational_damping, damping_mass,
+                      yield_pressure=None):
     """Coefficient rows for bead-bead contacts (i[k], j[k]).
 
     radius, mass, youngs_modulus, poisson_ratio: (N,) per particle [m, kg, Pa, -].
-    i, j: (P,) integer particle indices.  Returns (P, 5) float64.
+    i, j: (P,) integer particle indices. yield_pressure: (N,) [Pa] (inf: does
+    not yield) for contact.normal = "thornton", None for Hertz.
+    Returns (P, N_COEFFICIENTS) float64.
     """
     ri, rj = radius[i], radius[j]
     mi, mj = mass[i], mass[j]
@@ -79,17 +103,22 @@ def pair_coefficients(radius, mass, youngs_modulus, poisson_ratio, i, j, *, tang
         rows[:, MINDLIN] = 8.0 * np.sqrt(r_eff) / g_comp
         rows[:, TANGENTIAL_DAMPING] = rotational_damping * np.sqrt(m_damp * hertz)
         rows[:, FRICTION] = friction
+    _plastic(rows, e_comp, r_eff, None if yield_pressure is None
+             else np.minimum(yield_pressure[i], yield_pressure[j]))
     return rows
 
 
 def wall_coefficients(radius, mass, youngs_modulus, poisson_ratio, wall_normal_compliance,
                       wall_shear_compliance, particle, wall, *, tangential, friction,
-                      axial_damping, rotational_damping, wall_stiffness, wall_damping):
+                      axial_damping, rotational_damping, wall_stiffness, wall_damping,
+                      yield_pressure=None, wall_yield_pressure=None):
     """Coefficient rows for bead-wall contacts (particle[k], wall[k]).
 
     wall_normal_compliance, wall_shear_compliance: (W,) [1/Pa], 0 for a rigid wall.
     wall_stiffness: "paper" (Eq 16 as printed) or "mindlin".
     wall_damping: False drops the walls' tangential dashpot.
+    yield_pressure (N,), wall_yield_pressure (W,) [Pa] (inf for a rigid wall):
+    for contact.normal = "thornton", None for Hertz.
     """
     r = radius[particle]
     e_comp = normal_compliance(youngs_modulus[particle], poisson_ratio[particle]) \
@@ -107,6 +136,8 @@ def wall_coefficients(radius, mass, youngs_modulus, poisson_ratio, wall_normal_c
         if wall_damping:
             rows[:, TANGENTIAL_DAMPING] = rotational_damping * np.sqrt(m_damp * hertz)
         rows[:, FRICTION] = friction
+    _plastic(rows, e_comp, r, None if yield_pressure is None
+             else np.minimum(yield_pressure[particle], wall_yield_pressure[wall]))
     return rows
 
 

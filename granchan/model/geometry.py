@@ -67,6 +67,8 @@ class Packing:
     for a wall the striker does not touch (the precompression stop);
     static_load: [N] the static load the packing was relaxed under
     (granchan.model.precompress), 0 for a barely-touching packing.
+    yield_pressure: (N,) and wall_yield_pressure: (W,) [Pa], Thornton's p_y
+    (inf: does not yield, e.g. a rigid wall; None given: all inf).
     """
 
     position: np.ndarray
@@ -86,6 +88,15 @@ class Packing:
     material_names: tuple = ("default",)
     wall_passes_striker: np.ndarray | None = None
     static_load: float = 0.0
+    yield_pressure: np.ndarray | None = None
+    wall_yield_pressure: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.yield_pressure is None:  # a packing made without plasticity: no yield
+            object.__setattr__(self, "yield_pressure", np.full(len(self.radius), np.inf))
+        if self.wall_yield_pressure is None:
+            object.__setattr__(self, "wall_yield_pressure",
+                               np.full(len(self.wall_point), np.inf))
 
     @property
     def size(self) -> int:
@@ -103,15 +114,19 @@ def build_packing(config: Config) -> Packing:
     youngs = np.full(n, material.youngs_modulus)
     poisson = np.full(n, material.poisson_ratio)
     material_index, material_names = np.zeros(n, np.int64), ("default",)
+    default_yield = config.resolved["material"].get("yield_pressure") or math.inf
+    yield_pressure = np.full(n, default_yield)
     if kind != "particles":
-        position, velocity, radius, mass, youngs, poisson, material_index, material_names = \
-            _assign_materials(config, position, velocity, radius, mass, walls)
+        position, velocity, radius, mass, youngs, poisson, material_index, material_names, \
+            yield_pressure = _assign_materials(config, position, velocity, radius, mass, walls)
     wall_point = np.array([w[0] for w in walls], dtype=float).reshape(-1, 2)
     wall_normal = np.array([w[1] for w in walls], dtype=float).reshape(-1, 2)
     if len(wall_normal):
         wall_normal /= np.linalg.norm(wall_normal, axis=1)[:, None]
     wall_nc = np.array([w[2] for w in walls], dtype=float)
     wall_sc = np.array([w[3] for w in walls], dtype=float)
+    # a wall of the beads' material yields as it does; [[geometry.wall]] may say otherwise
+    wall_yield = np.array([w[4] if len(w) > 4 else default_yield for w in walls], dtype=float)
     beads = config.sensors.beads
     sensors = np.array(auto_sensors if beads == "auto" else beads, dtype=np.int64)
     packing = Packing(
@@ -124,6 +139,7 @@ def build_packing(config: Config) -> Packing:
         wall_normal_compliance=wall_nc, wall_shear_compliance=wall_sc,
         sensors=sensors, material_index=material_index, material_names=material_names,
         wall_passes_striker=np.zeros(len(walls), dtype=bool),
+        yield_pressure=yield_pressure, wall_yield_pressure=wall_yield,
     )
     _check_no_overlap(packing, config)
     return packing
@@ -314,7 +330,7 @@ def _assign_materials(config: Config, position, velocity, radius, mass, walls):
     """Per-particle materials: bead species, striker material/radius/mass/direction.
 
     Returns position, velocity, radius, mass, youngs_modulus, poisson_ratio,
-    material_index, material_names. With the defaults it returns the builder's
+    material_index, material_names, yield_pressure. With the defaults it returns the builder's
     arrays unchanged (the paper's packings bit for bit).
     """
     from granchan.model.materials import DEFAULT, bead_materials, check_name, resolve_materials
@@ -337,6 +353,7 @@ def _assign_materials(config: Config, position, velocity, radius, mass, walls):
         mass[0] = striker["mass"]
     youngs = np.array([m.youngs_modulus for m in species])
     poisson = np.array([m.poisson_ratio for m in species])
+    yield_pressure = np.array([m.yield_pressure for m in species])
     position = np.array(position, dtype=float)
     velocity = np.array(velocity, dtype=float)
     angle = math.radians(striker["angle_degrees"] or 0.0)
@@ -353,7 +370,8 @@ def _assign_materials(config: Config, position, velocity, radius, mass, walls):
                                   f"touching the first bead in its way at angle "
                                   f"{striker['angle_degrees'] or 0.0:g}, overlaps a side wall by "
                                   f"{-gap:.3g} m; expected a smaller angle or radius")
-    return position, velocity, radius, mass, youngs, poisson, material_index, material_names
+    return (position, velocity, radius, mass, youngs, poisson, material_index, material_names,
+            yield_pressure)
 
 
 def _particles(config: Config):
@@ -371,11 +389,14 @@ def _particles(config: Config):
     for wall in config.geometry.wall:
         if wall["rigid"]:
             compliance = (0.0, 0.0)
+            yield_pressure = math.inf  # a rigid wall does not yield
         else:
             e = wall["youngs_modulus"] or material.youngs_modulus
             nu = material.poisson_ratio if wall["poisson_ratio"] is None else wall["poisson_ratio"]
             compliance = (normal_compliance(e, nu), shear_compliance(e, nu))
-        walls.append((tuple(wall["point"]), tuple(wall["normal"]), *compliance))
+            yield_pressure = (wall["yield_pressure"]
+                              or config.resolved["material"].get("yield_pressure") or math.inf)
+        walls.append((tuple(wall["point"]), tuple(wall["normal"]), *compliance, yield_pressure))
     return position, velocity, omega, radius, mass, walls, []
 
 

@@ -51,6 +51,8 @@ class Material:
     youngs_modulus [Pa], poisson_ratio [-], radius [m]; exactly one of
     ``mass`` [kg] (the mass of a bead of ``radius``) and ``density``
     [kg/m^3] is set. ``source``: where the values come from.
+    yield_pressure [Pa]: Thornton's limiting contact pressure p_y (inf: the
+    material does not yield; docs/plasticity.md).
     """
 
     name: str
@@ -60,6 +62,7 @@ class Material:
     mass: float | None = None
     density: float | None = None
     source: str = ""
+    yield_pressure: float = math.inf
 
     def bead_mass(self, radius: float) -> float:
         """[kg] mass of a bead of this material with the given radius [m]."""
@@ -116,14 +119,16 @@ BUILTIN: dict[str, Reference] = {
         "aluminum and aluminum alloys': E = 68.9 GPa, nu = 0.33, density 2700 kg/m^3"),
 }
 
-MATERIAL_KEYS = ("base", "radius", "youngs_modulus", "poisson_ratio", "mass", "density")
+MATERIAL_KEYS = ("base", "radius", "youngs_modulus", "poisson_ratio", "mass", "density",
+                 "yield_pressure")
 
 
 def default_material(material: Mapping) -> Material:
     """The ``[material]`` table (resolved: mass or density set) as a Material."""
     return Material(DEFAULT, material["youngs_modulus"], material["poisson_ratio"],
                     material["radius"], mass=material.get("mass"),
-                    density=material.get("density"), source="[material]")
+                    density=material.get("density"), source="[material]",
+                    yield_pressure=material.get("yield_pressure") or math.inf)
 
 
 def resolve_materials(material: Mapping, named: Mapping[str, Mapping],
@@ -165,8 +170,9 @@ def resolve_materials(material: Mapping, named: Mapping[str, Mapping],
                    else given["poisson_ratio"])
         origin = f"[materials.{name}]" + (f" from {base_name}" if base_name else
                                           " from [material]")
+        yield_pressure = given.get("yield_pressure") or base.yield_pressure
         table[name] = Material(name, youngs, poisson, radius, mass=mass, density=density,
-                               source=origin)
+                               source=origin, yield_pressure=yield_pressure)
     return table
 
 

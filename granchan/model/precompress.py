@@ -63,12 +63,15 @@ def precompress(packing: Packing, config: Config) -> Packing:
                         normal_compliance(m.youngs_modulus, m.poisson_ratio))
     wall_sc = np.append(packing.wall_shear_compliance,
                         shear_compliance(m.youngs_modulus, m.poisson_ratio))
+    # the stop is of the beads' material (as its compliance above)
+    wall_yield = np.append(packing.wall_yield_pressure,
+                           config.resolved["material"].get("yield_pressure") or np.inf)
     passes = np.append(packing.wall_passes_striker
                        if packing.wall_passes_striker is not None
                        else np.zeros(len(packing.wall_point), bool), True)
     staged = dataclasses.replace(packing, wall_point=wall_point, wall_normal=wall_normal,
                                  wall_normal_compliance=wall_nc, wall_shear_compliance=wall_sc,
-                                 wall_passes_striker=passes)
+                                 wall_passes_striker=passes, wall_yield_pressure=wall_yield)
     on_axis = np.all(packing.position[1:, 1] == 0.0)
     solve = solve_chain if on_axis else solve_packing
     beads, shift, load = solve(staged, end, force=force, displacement=displacement,

@@ -125,6 +125,7 @@ def _check_relations(resolved: dict, raw: dict, source: str) -> None:
                 raise ConfigError(f"{source}: geometry.{key}: only used with kind = "
                                   f'"particles", not "{kind}"')
     _check_beyond_paper(resolved, raw, source)
+    _check_plastic(resolved, source)
     if "restitution" in raw.get("contact", {}):
         if "axial_damping" in raw.get("contact", {}):
             raise ConfigError(f"{source}: contact.restitution: give restitution or "
@@ -171,9 +172,10 @@ def _check_particles(resolved: dict, raw: dict, source: str) -> None:
             raise ConfigError(f"{source}: geometry.wall[{index}].normal: expected a "
                               "non-zero vector, got [0, 0]")
         if wall["rigid"] and (wall["youngs_modulus"] is not None
-                              or wall["poisson_ratio"] is not None):
+                              or wall["poisson_ratio"] is not None
+                              or wall["yield_pressure"] is not None):
             raise ConfigError(f"{source}: geometry.wall[{index}].rigid: a rigid wall takes "
-                              "no youngs_modulus or poisson_ratio")
+                              "no youngs_modulus, poisson_ratio or yield_pressure")
 
 
 def _check_hex_packing(geometry: dict, raw: dict, source: str) -> None:
@@ -215,6 +217,19 @@ def _check_square(geometry: dict, raw: dict, source: str) -> None:
 
 
 CHAIN_ONLY = ("bead_radii", "taper", "radius_spread", "max_gap")
+
+
+def _check_plastic(resolved: dict, source: str) -> None:
+    """contact.normal = "thornton" needs a finite yield_pressure somewhere."""
+    if resolved["contact"]["normal"] != "thornton":
+        return
+    given = [resolved["material"].get("yield_pressure")]
+    given += [table.get("yield_pressure") for table in resolved["materials"].values()]
+    given += [wall.get("yield_pressure") for wall in resolved["geometry"]["wall"]]
+    if all(value is None for value in given):
+        raise ConfigError(f'{source}: contact.normal: "thornton" needs a yield pressure; '
+                          "expected material.yield_pressure (or materials.NAME.yield_pressure"
+                          ", geometry.wall[k].yield_pressure) [Pa]")
 
 
 def _check_beyond_paper(resolved: dict, raw: dict, source: str) -> None:

@@ -63,6 +63,7 @@ WALL_FIELDS = {
     "youngs_modulus": _positive(None, "[Pa] default: the beads' material"),
     "poisson_ratio": Key("float", None, minimum=-1.0, maximum=0.5, exclusive_minimum=True),
     "rigid": Key("bool", False, doc="an infinitely stiff wall"),
+    "yield_pressure": _positive(None, "[Pa] Thornton's p_y; default: the beads' material"),
 }
 
 DEFECT_FIELDS = {
@@ -78,6 +79,7 @@ MATERIAL_FIELDS = {  # one [materials.NAME] table (granchan.model.materials)
     "poisson_ratio": Key("float", None, minimum=-1.0, maximum=0.5, exclusive_minimum=True),
     "mass": _positive(None, "[kg] bead mass at this radius; exclusive with density"),
     "density": _positive(None, "[kg/m^3] exclusive with mass"),
+    "yield_pressure": _positive(None, "[Pa] Thornton's limiting contact pressure p_y"),
 }
 
 
@@ -127,6 +129,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "poisson_ratio": Key("float", 0.27, minimum=-1.0, maximum=0.5, exclusive_minimum=True),
         "mass": _positive(None, "[kg] bead mass (default 28.2e-3); exclusive with density"),
         "density": _positive(None, "[kg/m^3] exclusive with mass"),
+        "yield_pressure": _positive(None, "[Pa] Thornton's limiting contact pressure p_y "
+                                    "(unset: never yields; docs/plasticity.md)"),
     },
     # [materials.NAME] tables: named bead materials (granchan.model.materials); the keys
     # of this section are the names, each checked against MATERIAL_FIELDS.
@@ -168,6 +172,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "displacement": _nonnegative(None, "[m] or: the end wall moved in by this much"),
     },
     "contact": {
+        "normal": Key("str", "hertz", choices=("hertz", "thornton"),
+                      doc="normal law: Hertz, or Thornton's elastic-plastic (docs/plasticity.md)"),
         "tangential": Key("bool", True),
         "friction": _nonnegative(0.099, "bead-bead Coulomb coefficient mu"),
         "wall_friction": _nonnegative(lambda r: r["contact"]["friction"], "bead-wall mu"),
