@@ -50,6 +50,7 @@ import numpy as np
 from granchan.model.config import Config
 from granchan.model.schema import hex_pattern_columns
 from granchan.model.contact import normal_compliance, shear_compliance
+from granchan.model.particles import check_no_overlap, particles
 from granchan.errors import ConfigError
 
 
@@ -106,7 +107,7 @@ class Packing:
 def build_packing(config: Config) -> Packing:
     """The packing a config describes (see the module docstring)."""
     kind = config.geometry.kind
-    builders = {"chain": _chain, "hex-channel": _hex_channel, "particles": _particles,
+    builders = {"chain": _chain, "hex-channel": _hex_channel, "particles": particles,
                 "hex-packing": _hex_packing, "square": _square}
     position, velocity, omega, radius, mass, walls, auto_sensors = builders[kind](config)
     material = config.material
@@ -141,7 +142,7 @@ def build_packing(config: Config) -> Packing:
         wall_passes_striker=np.zeros(len(walls), dtype=bool),
         yield_pressure=yield_pressure, wall_yield_pressure=wall_yield,
     )
-    _check_no_overlap(packing, config)
+    check_no_overlap(packing, config)
     return packing
 
 
@@ -372,50 +373,3 @@ def _assign_materials(config: Config, position, velocity, radius, mass, walls):
                                   f"{-gap:.3g} m; expected a smaller angle or radius")
     return (position, velocity, radius, mass, youngs, poisson, material_index, material_names,
             yield_pressure)
-
-
-def _particles(config: Config):
-    material = config.material
-    density = config.bead_mass / (4.0 / 3.0 * math.pi * material.radius**3)
-    tables = config.geometry.particle
-    radius = np.array([t["radius"] or material.radius for t in tables])
-    mass = np.array([t["mass"] if t["mass"] is not None
-                     else density * 4.0 / 3.0 * math.pi * r**3
-                     for t, r in zip(tables, radius)])
-    position = np.array([t["position"] for t in tables], dtype=float)
-    velocity = np.array([t["velocity"] for t in tables], dtype=float)
-    omega = np.array([t["omega"] for t in tables], dtype=float)
-    walls = []
-    for wall in config.geometry.wall:
-        if wall["rigid"]:
-            compliance = (0.0, 0.0)
-            yield_pressure = math.inf  # a rigid wall does not yield
-        else:
-            e = wall["youngs_modulus"] or material.youngs_modulus
-            nu = material.poisson_ratio if wall["poisson_ratio"] is None else wall["poisson_ratio"]
-            compliance = (normal_compliance(e, nu), shear_compliance(e, nu))
-            yield_pressure = (wall["yield_pressure"]
-                              or config.resolved["material"].get("yield_pressure") or math.inf)
-        walls.append((tuple(wall["point"]), tuple(wall["normal"]), *compliance, yield_pressure))
-    return position, velocity, omega, radius, mass, walls, []
-
-
-def _check_no_overlap(packing: Packing, config: Config) -> None:
-    """Particles may touch but not overlap at t = 0 (a tolerance of 1e-9 R)."""
-    if config.geometry.kind != "particles" or packing.size > 2000:
-        return
-    pos, r = packing.position, packing.radius
-    tol = 1e-9 * r.min()
-    gap = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=2) - (r[:, None] + r[None, :])
-    np.fill_diagonal(gap, np.inf)
-    i, j = np.unravel_index(np.argmin(gap), gap.shape)
-    if gap[i, j] < -tol:
-        raise ConfigError(f"{config.source}: geometry.particle: particles {min(i, j)} and "
-                          f"{max(i, j)} overlap by {-gap[i, j]:.3g} m at t = 0; expected "
-                          "touching or separated beads")
-    for k in range(len(packing.wall_normal)):
-        dist = (pos - packing.wall_point[k]) @ packing.wall_normal[k] - r
-        if dist.min() < -tol:
-            p = int(np.argmin(dist))
-            raise ConfigError(f"{config.source}: geometry.wall[{k}]: particle {p} overlaps the "
-                              f"wall by {-dist.min():.3g} m at t = 0")
