@@ -110,3 +110,8 @@ clean-figures:  ## remove the figure images and the run cache (keeps figures/REP
 clean:  ## remove runs and caches (keeps .venv)
 	rm -rf runs .pytest_cache
 	find granchan -name '__pycache__' -type d -prune -exec rm -rf {} +
+
+.PHONY: plasticity
+# Issue 16: Hertz vs Thornton's elastic-plastic contacts, written into figures/REPORT.md
+plasticity: $(FIG_DIR)/REPORT.md configs/chain64-plastic.toml configs/hex121-plastic.toml  ## the plasticity section of figures/REPORT.md (Thornton vs Hertz peaks, Fig 8 exponents)
+	$(PY) -m granchan.report.plasticity --report $(FIG_DIR)/REPORT.md --cache $(CACHE) --jobs $(JOBS)

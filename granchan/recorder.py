@@ -35,8 +35,8 @@ class ContactRecorder:
         if step % self.every or (self.steps and self.steps[-1] >= step):
             return
         index, normal, tangential, overlap = contact_list(
-            y, len(self.radius), len(contacts.wall_of), contacts.pair_i, contacts.pair_j, contacts.pair_coef,
-            self.radius, self.coulomb_total, self.exact_arm)
+            y, len(self.radius), len(contacts.wall_of), contacts.pair_i, contacts.pair_j,
+            contacts.pair_coef, self.radius, self.coulomb_total, self.exact_arm)
         pair = np.column_stack([contacts.pair_i[index], contacts.pair_j[index]])
         self.steps.append(step)
         self.parts.append((np.sort(pair, axis=1), normal, tangential, overlap))

@@ -109,6 +109,13 @@ class _Contacts:
                                      self.wall_coef)
 
 
+def ensemble_supported(config: Config) -> bool:
+    """Whether an ensemble kernel may run ``config``: those are for Hertz contacts only, so
+    a contact.normal = "thornton" config (per-contact plastic history) must take the
+    single-run path (:func:`simulate`). Ensemble grouping should ask this."""
+    return config.contact.normal == "hertz"
+
+
 def law_options(config: Config) -> dem.LawOptions:
     """The model switches the contact law reads."""
     return dem.LawOptions(config.contact.coulomb_normal_force == "total",

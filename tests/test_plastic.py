@@ -11,7 +11,7 @@ from granchan.io.runfile import read_run, write_run
 from granchan.model.config import load_config
 from granchan.model.geometry import build_packing
 from granchan.model.plastic import restitution, unloading_radius, yield_point, yield_velocity
-from granchan.simulate import simulate
+from granchan.simulate import ensemble_supported, simulate
 
 E, NU, R, M = 210e9, 0.27, 9.525e-3, 28.2e-3  # the paper's chrome-steel bead
 P_Y = 3.2e9  # 1.6 x 2 GPa (configs/*-plastic: hardened AISI 52100)
@@ -244,3 +244,8 @@ def test_run_file_records_the_yield_pressures(tmp_path):
     assert back.packing.yield_pressure.tolist() == [P_Y]
     assert back.packing.wall_yield_pressure.tolist() == [2e9]
     assert np.array_equal(back.energy["plastic_loss"], run.energy["plastic_loss"])
+
+
+def test_plastic_configs_never_take_a_hertz_only_ensemble_path():
+    assert not ensemble_supported(load_config(text=two_beads(1.0)))
+    assert ensemble_supported(load_config(text=two_beads(1.0).replace('"thornton"', '"hertz"')))

@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 from granchan.cli import app
 from granchan.cli.run import run_experiment
 from granchan.errors import ConfigError
+from granchan.kernels.dem import ENERGY_TERMS
 from granchan.batch.sweep import (Axis, SweepInterrupted, parse_vary, point_file_name, run_sweep,
                             sweep_points)
 
@@ -123,7 +124,7 @@ def test_sweep_on_two_workers_equals_one_by_one_runs(tmp_path, one_by_one):
     assert all(r["status"] == "complete" and (tmp_path / r["output"]).exists() for r in rows)
     assert float(rows[2]["peak_force_first"]) > float(rows[0]["peak_force_first"]) > 100
     shares = [k for k in rows[0] if k.startswith("share_")]
-    assert len(shares) == 8 and float(rows[0]["closure_error"]) < 1e-6
+    assert len(shares) == len(ENERGY_TERMS) and float(rows[0]["closure_error"]) < 1e-6
 
 
 def test_sweep_on_a_dask_cluster_equals_one_by_one_runs(tmp_path, one_by_one):

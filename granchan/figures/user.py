@@ -37,6 +37,7 @@ LEDGER = (("KE", "translational_kinetic"), ("KE_rot", "rotational_kinetic"),
           ("PE", "normal_elastic"), ("E_s", "tangential_elastic"),
           ("D_n", "normal_damping_loss"), ("D_t", "tangential_damping_loss"),
           ("D_c", "friction_loss"))
+PLASTIC = ("W_p", "plastic_loss")  # stacked on top where a run has plastic work (Thornton)
 MM = 1e3  # m -> mm
 
 
@@ -176,16 +177,17 @@ def energy(runs: Mapping) -> FigureResult:
     fig = style.new_figure(0.6 + 2.1 * len(runs), style.COLUMN_WIDTH * 1.4)
     axes = fig.subplots(len(runs), 1, squeeze=False)[:, 0]
     data = {}
-    colors = [f"C{k}" for k in range(len(LEDGER))]
     for ax, (label, run) in zip(axes, runs.items()):
         series = energy_series(run)
+        ledger = LEDGER + ((PLASTIC,) if series["plastic_loss"].any() else ())
+        colors = [f"C{k}" for k in range(len(ledger))]
         shown = style.plotted(len(series["time"]))
         time = series["time"][shown]
-        terms = {key: series[key][shown] for _, key in LEDGER}
+        terms = {key: series[key][shown] for _, key in ledger}
         data[label] = dict(time=time, **terms, stiffness_work=series["stiffness_work"][shown],
                            initial_energy=float(run.initial_energy))
-        ax.stackplot(time * style.MS, *(terms[key] * style.MJ for _, key in LEDGER),
-                     labels=[name for name, _ in LEDGER], colors=colors, linewidth=0)
+        ax.stackplot(time * style.MS, *(terms[key] * style.MJ for _, key in ledger),
+                     labels=[name for name, _ in ledger], colors=colors, linewidth=0)
         ax.fill_between(time * style.MS, -series["stiffness_work"][shown] * style.MJ, 0.0,
                         color="0.6", label="-W_K", linewidth=0)
         ax.axhline(run.initial_energy * style.MJ, color="black", linestyle="--",

@@ -58,9 +58,10 @@ def contact_law(overlap, nx, ny, rvx, rvy, spin, slip, history, hertz, k_coef, c
     [m/s]; slip: the stored tangential displacement d_t [m]; history: the
     largest overlap reached (Thornton) [m]; hertz ... recovery: the contact's
     coefficient row. With ``truncate`` the step-start Coulomb truncation is
-    applied to the slip first and the history is raised to the overlap. ``branch_free`` (a constant at
-    each call site) computes the tangential part also without K and selects
-    zeros (for the ensemble kernel's vector lanes); the results are the same.
+    applied to the slip first and the history is raised to the overlap.
+    ``branch_free`` (a constant at each call site) computes the tangential
+    part also without K and selects zeros (for the ensemble kernel's vector
+    lanes); the results are the same.
     Returns f_normal, f_tangent [N] (force on i is -f_n n - f_t t), the slip
     after truncation [m], its rate d_t' [m/s], the spring energy the
     truncation removed [J] (booked to D_c by the caller), the ledger rates
