@@ -88,6 +88,7 @@ $(FIGURES): $(FIG_DIR)/%.png: $(SIM_CODE) $(PLOT_CODE) | $(RUNS_STAMP)
 	$(GRANCHAN) plot $* -o $(FIG_DIR) --cache $(CACHE) --quiet
 
 $(FIG_DIR)/REPORT.md: $(CHAIN_CONFIGS) $(VARIANT_CONFIGS) $(SPEED_CONFIGS) $(SIM_CODE) \
+  configs/chain64-plastic.toml configs/hex121-plastic.toml \
   $(PLOT_CODE) $(wildcard granchan/report/*.py) | $(RUNS_STAMP)
 	$(PY) -m granchan.report -o $@ --cache $(CACHE) --jobs $(JOBS)
 
@@ -126,3 +127,7 @@ test test-fast test-slow: | lammps
 
 bench-lammps: $(STAMP) lammps  ## cost per bead per step, granchan vs LAMMPS on 1 and 2 MPI ranks (docs/lammps.md)
 	$(PY) benchmarks/lammps.py
+
+.PHONY: plasticity
+# Issue 16: Hertz vs Thornton's elastic-plastic contacts: a section of figures/REPORT.md
+plasticity: $(FIG_DIR)/REPORT.md  ## the plasticity section of figures/REPORT.md (Thornton vs Hertz peaks, Fig 8 exponents)

@@ -7,7 +7,8 @@ from granchan import __version__
 from granchan.cli import app
 
 runner = CliRunner()
-COMMANDS = ("run", "sweep", "export", "fit", "synth", "waves", "energy", "plot", "animate")
+COMMANDS = ("run", "sweep", "export", "fit", "synth", "waves", "energy", "plot", "animate",
+            "lammps")
 
 
 def test_version():

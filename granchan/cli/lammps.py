@@ -22,7 +22,10 @@ def lammps_cli(
                              "DIR/lammps.h5 (a granchan run file, engine = \"lammps\")."),
     ranks: int = typer.Option(1, "--np", help="MPI ranks for --run (mpirun -np N when N > 1)."),
 ):
-    """Write CONFIG as a LAMMPS input deck that gives granchan's model (docs/lammps.md)."""
+    """Export CONFIG as a LAMMPS deck of granchan's model; --run runs it.
+
+    docs/lammps.md says what matches exactly and what cannot.
+    """
     cfg = load_config(config, set_)
     deck, path, loop_time = lammps_experiment(cfg, output, run=run, ranks=ranks)
     out.print(f"wrote {deck.script} and {deck.data}")

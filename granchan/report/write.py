@@ -4,6 +4,8 @@ Two parts: the headline (every number Yang & Sutton (2015) state in the
 text beside granchan's value, :mod:`granchan.report.paper`) and the open
 choices (every combination of the model details the paper leaves open,
 :mod:`granchan.report.study`); :mod:`granchan.report.markdown` writes them.
+With the study, the sections beyond the paper follow (elastic-plastic
+contacts, :mod:`granchan.report.plasticity`).
 Run it with ``make report`` or ``python -m granchan.report -o figures/REPORT.md``.
 Every value comes from a simulation through the run cache
 (:mod:`granchan.batch.cache`), so a second run only re-measures.
@@ -22,6 +24,7 @@ from granchan.errors import GranchanError
 from granchan.io.atomic import write_text
 from granchan.report.markdown import render
 from granchan.report.paper import SHARE_TIME, headline
+from granchan.report.plasticity import plasticity_section, splice
 from granchan.report.study import CHOICES, Choice, run_study
 
 
@@ -36,7 +39,10 @@ def write_report(path: str | Path, cache: RunCache, *, study: bool = True,
     """
     head = headline(cache, overrides, at)
     result = run_study(cache, tuple(choices), overrides, at) if study else None
-    return write_text(path, render(head, result))
+    text = render(head, result)
+    if study:  # the studies beyond the paper, each its own section
+        text = splice(text, plasticity_section(cache, overrides))
+    return write_text(path, text)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
