@@ -250,6 +250,17 @@ def simulate(config: Config, packing: Packing | None = None,
         if status != dem.DONE or step >= total_steps:
             break
 
+    return run_result(packing, config, status, step, outputs, worst, rebuilds,
+                      {"integrator": stepper.integrator, "threads": stepper.threads})
+
+
+def run_result(packing: Packing, config: Config, status: int, step: int,
+               outputs: dem.Outputs, worst: float, rebuilds: int, extras: dict) -> RunResult:
+    """The RunResult of a run that stopped at ``step`` with a dem status (DONE or a
+    reason it went unstable), from its output arrays (``outputs``)."""
+    solver = config.solver
+    dt, sensor_every, output_every = solver.dt, solver.sensor_every, solver.output_every
+    total_steps = int(round(solver.duration / dt))
     result_status, message = "complete", ""
     if status != dem.DONE:
         result_status = "unstable"
@@ -257,7 +268,8 @@ def simulate(config: Config, packing: Packing | None = None,
                    + f" at t = {step * dt:.6g} s (step {step}); try a smaller solver.dt "
                    f"(now {dt:g} s)")
     if status == dem.DONE:
-        kept_samples, kept_states = n_samples, n_states
+        kept_samples = total_steps // sensor_every + 1
+        kept_states = total_steps // output_every + 1
     else:
         # stopped at a sample step, before its sample (the bad one) and its
         # state output: keep the rows of the steps before it
@@ -274,6 +286,14 @@ def simulate(config: Config, packing: Packing | None = None,
                 for k, name in enumerate(dem.ENERGY_TERMS)},
         initial_energy=float(outputs.initial_energy[0]),
         status=result_status, message=message, max_overlap_ratio=float(worst),
-        rebuilds=rebuilds,
-        extras={"integrator": stepper.integrator, "threads": stepper.threads},
+        rebuilds=rebuilds, extras=extras,
     )
+
+
+def simulate_many(configs, threads: int = 1) -> list[RunResult]:
+    """Run many configs; those sharing a packing topology advance together in one
+    ensemble kernel (granchan.ensemble), the others alone. Returns one RunResult
+    per config, in order, each bit for bit what :func:`simulate` returns for it."""
+    from granchan.ensemble import simulate_many as run_many  # (it builds on this module)
+
+    return run_many(configs, threads=threads)

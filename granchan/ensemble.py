@@ -1,0 +1,210 @@
+"""Ensemble runs: many configs that share a packing topology, advanced together.
+
+:func:`simulate_many` groups configs by what the ensemble kernel
+(:mod:`granchan.kernels.ensemble`) needs them to share: the particles
+(radii, masses, inertias, sensors, initial x), the walls, the time step,
+duration and sampling, and the two model switches ``contact.coulomb_normal_force``
+and ``contact.torque_arm``; anything that only changes contact coefficients
+or the initial state (damping, friction, tangential model, wall stiffness,
+striker speed, precompression) may differ. Each group of two or more RK4
+configs runs as one batch; the rest (Verlet, a group of one) run through
+:func:`granchan.simulate.simulate` as before. Every result is bit for bit
+what ``simulate`` returns for its config (tests/test_simulate_many.py),
+except ``rebuilds``: the count of the group's shared list rebuilds.
+
+Shared candidate lists: the union of every member's own lists, rebuilt for
+all when any running member has moved half a skin; each member's slips are
+carried over on its own. A member that goes unstable stops alone (its
+result says why, as ``simulate``'s would); the others finish.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numba
+import numpy as np
+
+from granchan.kernels import dem, ensemble
+from granchan.kernels.neighbors import build_pairs, build_wall_contacts, carry_over
+from granchan.model.config import Config
+from granchan.model.contact import pair_coefficients, wall_coefficients
+from granchan.model.geometry import Packing, build_packing
+from granchan.model.precompress import precompress
+from granchan.simulate import (LEDGER_TOLERANCE, OVERLAP_LIMIT, RunResult, _Contacts,
+                               law_options, run_result, simulate)
+
+
+def simulate_many(configs: Sequence[Config], threads: int = 1) -> list[RunResult]:
+    """One RunResult per config, in order (see the module docstring).
+
+    threads: the batch of a group is split into this many chunks (capped at
+    Numba's thread pool and the group size), each its own time loop on a thread.
+    """
+    configs = list(configs)
+    results: list[RunResult | None] = [None] * len(configs)
+    groups: dict[tuple, list] = {}
+    for index, config in enumerate(configs):
+        raw = build_packing(config)
+        packing = precompress(raw, config)
+        key = group_key(config, packing)
+        groups.setdefault(key if key is not None else ("alone", index), []).append(
+            (index, config, raw, packing))
+    for key, members in groups.items():
+        if key[0] == "alone" or len(members) == 1:
+            for index, config, raw, _ in members:
+                results[index] = simulate(config, packing=raw)
+            continue
+        batch = _Batch([config for _, config, _, _ in members],
+                       [packing for _, _, _, packing in members])
+        for (index, *_), result in zip(members, batch.run(threads)):
+            results[index] = result
+    return results
+
+
+def group_key(config: Config, packing: Packing) -> tuple | None:
+    """What members of one batch must share (None: this config runs alone)."""
+    solver = config.solver
+    if solver.integrator != "rk4":
+        return None
+    arrays = [packing.radius, packing.mass, packing.inertia, packing.wall_point,
+              packing.wall_normal, np.asarray(packing.sensors), packing.position[:, 0]]
+    if packing.wall_passes_striker is not None:
+        arrays.append(np.asarray(packing.wall_passes_striker))
+    shapes = tuple(a.shape for a in arrays)
+    return ("batch", solver.dt, int(round(solver.duration / solver.dt)), solver.sensor_every,
+            solver.output_every, tuple(law_options(config)), shapes,
+            b"".join(np.ascontiguousarray(a).tobytes() for a in arrays))
+
+
+class _Batch:
+    """One group's lanes: their shared lists, fields, outputs and the time loop."""
+
+    def __init__(self, configs: list[Config], packings: list[Packing]):
+        self.configs, self.packings = configs, packings
+        self.contacts = [_Contacts(p, c) for p, c in zip(packings, configs)]
+        first, solver = packings[0], configs[0].solver
+        self.n, self.width = first.size, len(configs)
+        self.total_steps = int(round(solver.duration / solver.dt))
+        self.schedule = dem.Schedule(solver.dt, self.total_steps, self.total_steps,
+                                     solver.sensor_every, solver.output_every,
+                                     (0.5 * self.contacts[0].skin) ** 2, OVERLAP_LIMIT,
+                                     LEDGER_TOLERANCE)
+        sensors = np.asarray(first.sensors)
+        self.sensor_slot = np.full(self.n, -1, np.int64)
+        self.sensor_slot[sensors] = np.arange(len(sensors))
+        self.n_sensors = len(sensors)
+        n, width = self.n, self.width
+        n_samples = self.total_steps // solver.sensor_every + 1
+        n_states = self.total_steps // solver.output_every + 1
+        self.outputs = ensemble.LaneOutputs(
+            np.zeros((n_samples, self.n_sensors, width)),
+            np.zeros((n_samples, dem.N_ENERGY, width)),
+            *(np.zeros((n_states, n, width)) for _ in range(6)), np.zeros(width))
+        self.lanes = ensemble.Lanes(np.full(width, ensemble.RUNNING, np.int64),
+                                    np.zeros(width, np.int64), np.zeros(width))
+        self.pair_keys = self.wall_keys = np.empty(0, np.int64)
+        self.rebuilds = 0
+        self.state = ensemble.new_fields(n, 0, 0, width)
+        for b, p in enumerate(packings):
+            self.state.x[:, b] = p.position[:, 0]
+            self.state.y[:, b] = p.position[:, 1]
+            self.state.vx[:, b] = p.velocity[:, 0]
+            self.state.vy[:, b] = p.velocity[:, 1]
+            self.state.omega[:, b] = p.omega
+        self._rebuild()
+
+    def _lists(self) -> tuple[np.ndarray, np.ndarray]:
+        """The union of every lane's own candidate lists, as sorted keys."""
+        first = self.packings[0]
+        n_walls = max(len(first.wall_point), 1)
+        pairs, walls = [self.pair_keys[:0]], [self.wall_keys[:0]]
+        for b, contacts in enumerate(self.contacts):
+            position = np.stack([self.state.x[:, b], self.state.y[:, b]], axis=1)
+            pair_i, pair_j = build_pairs(position, first.radius, contacts.skin)
+            wall_of, wall_particle = build_wall_contacts(position, first.radius,
+                                                         first.wall_point, first.wall_normal,
+                                                         contacts.skin)
+            if first.wall_passes_striker is not None and first.wall_passes_striker.any():
+                keep = ~((wall_particle == 0) & first.wall_passes_striker[wall_of])
+                wall_of, wall_particle = wall_of[keep], wall_particle[keep]
+            pairs.append(pair_i * self.n + pair_j)
+            walls.append(wall_particle * n_walls + wall_of)
+        return np.unique(np.concatenate(pairs)), np.unique(np.concatenate(walls))
+
+    def _rebuild(self):
+        """New shared lists, coefficient rows per lane, slips carried per lane."""
+        first = self.packings[0]
+        n, width, n_walls = self.n, self.width, max(len(first.wall_point), 1)
+        pair_keys, wall_keys = self._lists()
+        pair_i, pair_j = pair_keys // n, pair_keys % n
+        wall_particle, wall_of = wall_keys // n_walls, wall_keys % n_walls
+        old_i, old_j = self.pair_keys // n, self.pair_keys % n
+        old_particle, old_wall = self.wall_keys // n_walls, self.wall_keys % n_walls
+        pair_rows = np.empty((5, len(pair_keys), width))
+        wall_rows = np.empty((5, len(wall_keys), width))
+        pair_slip = np.empty((len(pair_keys), width))
+        wall_slip = np.empty((len(wall_keys), width))
+        for b, (p, c) in enumerate(zip(self.packings, self.contacts)):
+            pair_rows[:, :, b] = pair_coefficients(
+                p.radius, p.mass, p.youngs_modulus, p.poisson_ratio, pair_i, pair_j,
+                **c.options, **c.pair_options).T
+            wall_rows[:, :, b] = wall_coefficients(
+                p.radius, p.mass, p.youngs_modulus, p.poisson_ratio, p.wall_normal_compliance,
+                p.wall_shear_compliance, wall_particle, wall_of, **c.options,
+                **c.wall_options).T
+            pair_slip[:, b] = carry_over(old_i, old_j, self.state.pair_slip[:, b], pair_i,
+                                         pair_j, n)
+            wall_slip[:, b] = carry_over(old_particle, old_wall, self.state.wall_slip[:, b],
+                                         wall_particle, wall_of, n_walls)
+        self.pair_keys, self.wall_keys = pair_keys, wall_keys
+        self.pair_rows = ensemble.LawRows(*(np.ascontiguousarray(r) for r in pair_rows))
+        self.wall_rows = ensemble.LawRows(*(np.ascontiguousarray(r) for r in wall_rows))
+        self.state = self.state._replace(pair_slip=pair_slip, wall_slip=wall_slip)
+        self.scratch = [ensemble.new_fields(n, len(pair_keys), len(wall_keys), width)
+                        for _ in range(4)]
+        self.probe = ensemble.new_probe(len(pair_keys), self.n_sensors, width)
+        self.topology = ensemble.Topology(pair_i, pair_j, wall_of, wall_particle, first.radius,
+                                          first.mass, first.inertia, first.wall_point,
+                                          first.wall_normal, self.sensor_slot,
+                                          first.position[:, 0].copy())
+        self.reference = (self.state.x.copy(), self.state.y.copy())
+
+    def run(self, threads: int) -> list[RunResult]:
+        chunks = max(1, min(threads, numba.config.NUMBA_NUM_THREADS, self.width))
+        bounds = np.array([round(k * self.width / chunks) for k in range(chunks + 1)],
+                          np.int64)
+        chunk_step = np.zeros(chunks, np.int64)
+        chunk_status = np.full(chunks, dem.REBUILD, np.int64)  # REBUILD: (still) to run
+        previous = numba.get_num_threads()
+        numba.set_num_threads(chunks)
+        try:
+            while True:
+                ensemble.integrate_many(bounds, chunk_step, chunk_status, self.state,
+                                        *self.scratch, self.pair_rows, self.wall_rows,
+                                        self.topology, law_options(self.configs[0]),
+                                        self.schedule, *self.reference, self.outputs,
+                                        self.lanes, self.probe)
+                if not (chunk_status == dem.REBUILD).any():
+                    break
+                self._rebuild()
+                self.rebuilds += 1
+        finally:
+            numba.set_num_threads(previous)
+        return [self._result(b) for b in range(self.width)]
+
+    def _result(self, b: int) -> RunResult:
+        out, config = self.outputs, self.configs[b]
+        status = int(self.lanes.status[b])
+        status, step = (dem.DONE, self.total_steps) if status == ensemble.RUNNING else \
+            (status, int(self.lanes.stopped[b]))
+        lane = dem.Outputs(np.ascontiguousarray(out.sensor_force[:, :, b]),
+                           np.ascontiguousarray(out.energy[:, :, b]),
+                           np.stack([out.position_x[:, :, b], out.position_y[:, :, b]], -1),
+                           np.stack([out.velocity_x[:, :, b], out.velocity_y[:, :, b]], -1),
+                           out.angle[:, :, b].copy(), out.omega[:, :, b].copy(),
+                           out.initial_energy[b:b + 1])
+        threads = max(1, min(config.solver.threads, numba.config.NUMBA_NUM_THREADS))
+        return run_result(self.packings[b], config, status, step, lane,
+                          float(self.lanes.deepest[b]), self.rebuilds,
+                          {"integrator": "rk4", "threads": threads})

@@ -1,0 +1,402 @@
+"""RK4 for B runs at once that share a packing topology, the run index innermost.
+
+Every field block is its own C-contiguous (rows, B) array, the run ("lane")
+index last, so that the inner loop over lanes of the contact law
+(:func:`law.pair_law` / :func:`law.wall_law` with ``branch_free``) is a
+straight-line, unit-stride loop that LLVM vectorizes (packed sqrt, divide,
+FMA, min/max: see tests/test_kernels_ensemble.py). Three things make it vectorize:
+
+- each field block is its own array argument of a ``parallel=True`` kernel:
+  Numba marks such arguments ``noalias`` when it finds no aliases among them,
+  so LLVM needs no overlap checks between blocks;
+- the batch width is a runtime value (a compile-time width gets the loop
+  fully unrolled and then not vectorized);
+- open contacts are not skipped: the law clamps their sqrt/division
+  arguments and selects zeros, so every lane does the same arithmetic.
+
+Each lane does exactly what the scalar :func:`granchan.kernels.rk4.integrate`
+does, in the same order, so its numbers are the scalar run's bit for bit
+(an open contact adds exact zeros; the sums start at +0.0 and so never meet
+-0.0). Lanes are split into chunks ``bounds[k]:bounds[k + 1]``; ``prange``
+runs each chunk's whole time loop on its own thread. A chunk returns
+REBUILD when one of its running lanes has moved half a skin since the
+shared candidate lists were built (the caller then rebuilds them for all);
+a lane that goes unstable stops alone: its status and step are recorded and
+it is no longer sampled, checked or written, while the other lanes go on.
+"""
+
+import math
+import sys
+from collections import namedtuple
+
+import numpy as np
+from numba import prange
+
+from granchan.kernels import _jit, dem, law
+from granchan.kernels._jit import jit
+
+RUNNING = -1  # a lane's status while it runs; else a dem status code
+
+# The integrated state of B lanes: x, y, vx, vy, angle, omega (N, B);
+# pair_slip (P, B); wall_slip (Q, B); ledger (4, B) (D_n, D_t, D_c, W_K)
+Fields = namedtuple("Fields", ["x", "y", "vx", "vy", "angle", "omega", "pair_slip",
+                               "wall_slip", "ledger"])
+# One coefficient per contact and lane, each (P, B) or (Q, B) (model.contact rows)
+LawRows = namedtuple("LawRows", ["hertz", "k_coef", "cn_coef", "ct_coef", "mu"])
+# What the lanes share: pair_i, pair_j (P,), wall_of, wall_particle (Q,), radius,
+# mass, inertia (N,), wall_point, wall_normal (W, 2), sensor_slot (N,), x0 (N,)
+Topology = namedtuple("Topology", ["pair_i", "pair_j", "wall_of", "wall_particle", "radius",
+                                   "mass", "inertia", "wall_point", "wall_normal",
+                                   "sensor_slot", "x0"])
+# Per lane: sensor_force (Ts, S, B), energy (Ts, N_ENERGY, B), position_x,
+# position_y, velocity_x, velocity_y, angle, omega (T, N, B), initial_energy (B,)
+LaneOutputs = namedtuple("LaneOutputs", ["sensor_force", "energy", "position_x",
+                                         "position_y", "velocity_x", "velocity_y", "angle",
+                                         "omega", "initial_energy"])
+# Per lane: status (B,) int64 (RUNNING or a dem code), stopped (B,) int64 the
+# step it stopped at, deepest (B,) the largest overlap / R sampled so far
+Lanes = namedtuple("Lanes", ["status", "stopped", "deepest"])
+
+
+def new_fields(n, n_pairs, n_wall, width):
+    """Zeroed :data:`Fields` for ``width`` lanes."""
+    return Fields(*(np.zeros((n, width)) for _ in range(6)), np.zeros((n_pairs, width)),
+                  np.zeros((n_wall, width)), np.zeros((4, width)))
+
+
+@jit(inline="always")
+def _clear(lo, hi, dst, src, n):
+    """deriv of positions/angles = velocities/spins; force sums to 0."""
+    dx, dy, dvx, dvy, dangle, domega = dst[0], dst[1], dst[2], dst[3], dst[4], dst[5]
+    vx, vy, omega = src[2], src[3], src[5]
+    for p in range(n):
+        for b in range(lo, hi):
+            dx[p, b] = vx[p, b]
+            dy[p, b] = vy[p, b]
+            dvx[p, b] = 0.0
+            dvy[p, b] = 0.0
+            dangle[p, b] = omega[p, b]
+            domega[p, b] = 0.0
+
+
+# Per-lane sums of one evaluation, each (B,): the four ledger rates, PE, E_s,
+# the largest overlap / R; front, back (S, B) sensor sums; pair_fx (P, B) the
+# pairs' x-forces (for the sensors)
+Probe = namedtuple("Probe", ["rate_dn", "rate_dt", "rate_dc", "rate_wk", "elastic", "spring",
+                             "worst", "front", "back", "pair_fx"])
+
+
+def new_probe(n_pairs, n_sensors, width):
+    """Zeroed :data:`Probe` scratch for ``width`` lanes."""
+    return Probe(*(np.zeros(width) for _ in range(7)), np.zeros((n_sensors, width)),
+                 np.zeros((n_sensors, width)), np.zeros((n_pairs, width)))
+
+
+@jit(inline="always")
+def _pairs(lo, hi, src, dst, rows, topology, options, truncate, probe):
+    """Every pair contact's law for lanes lo:hi, added to dst and the probe sums."""
+    x, y, vx, vy, omega, slip, ledger = src[0], src[1], src[2], src[3], src[5], src[6], src[8]
+    dvx, dvy, domega, dslip = dst[2], dst[3], dst[5], dst[6]
+    hertz, k_coef, cn_coef, ct_coef, mu = rows
+    pair_i, pair_j, radius = topology.pair_i, topology.pair_j, topology.radius
+    coulomb_total, exact_arm = options
+    rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst = probe[0], probe[1], \
+        probe[2], probe[3], probe[4], probe[5], probe[6]
+    pair_fx = probe[9]
+    for c in range(pair_i.shape[0]):
+        i = pair_i[c]
+        j = pair_j[c]
+        radius_i = radius[i]
+        radius_j = radius[j]
+        smaller = min(radius_i, radius_j)
+        for b in range(lo, hi):
+            old = slip[c, b]
+            touch, overlap, fx, fy, torque_i, torque_j, new, slip_rate, booked, r_dn, r_dt, \
+                r_dc, r_wk, pe, es = law.pair_law(
+                    x[j, b] - x[i, b], y[j, b] - y[i, b], vx[i, b] - vx[j, b],
+                    vy[i, b] - vy[j, b], omega[i, b], omega[j, b], old, radius_i, radius_j,
+                    hertz[c, b], k_coef[c, b], cn_coef[c, b], ct_coef[c, b], mu[c, b],
+                    coulomb_total, exact_arm, truncate, True)
+            # (stores without branches: an opened contact's slip is reset at step
+            # start, a -0.0 kept as the scalar kernel keeps it; booked is 0 unless
+            # truncating, and adding 0 changes no sum)
+            reset = 0.0 if old != 0.0 else old
+            truncated = new if touch else reset
+            slip[c, b] = truncated if truncate else old
+            ledger[dem.FRICTION_LOSS, b] += booked
+            dslip[c, b] = slip_rate
+            rate_dn[b] += r_dn
+            rate_dt[b] += r_dt
+            rate_dc[b] += r_dc
+            rate_wk[b] += r_wk
+            elastic[b] += pe
+            spring[b] += es
+            dvx[i, b] -= fx
+            dvy[i, b] -= fy
+            dvx[j, b] += fx
+            dvy[j, b] += fy
+            domega[i, b] -= torque_i
+            domega[j, b] -= torque_j
+            ratio = overlap / smaller
+            worst[b] = ratio if ratio > worst[b] else worst[b]
+            pair_fx[c, b] = fx
+
+
+@jit(inline="always")
+def _walls(lo, hi, src, dst, rows, topology, options, truncate, probe):
+    """Every wall contact's law for lanes lo:hi, added to dst and the probe sums."""
+    x, y, vx, vy, omega, slip, ledger = src[0], src[1], src[2], src[3], src[5], src[7], src[8]
+    dvx, dvy, domega, dslip = dst[2], dst[3], dst[5], dst[7]
+    hertz, k_coef, cn_coef, ct_coef, mu = rows
+    wall_of, wall_particle, radius = topology.wall_of, topology.wall_particle, topology.radius
+    point, normal = topology.wall_point, topology.wall_normal
+    coulomb_total, exact_arm = options
+    rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst = probe[0], probe[1], \
+        probe[2], probe[3], probe[4], probe[5], probe[6]
+    for q in range(wall_of.shape[0]):
+        i = wall_particle[q]
+        w = wall_of[q]
+        radius_i = radius[i]
+        point_x, point_y, normal_x, normal_y = point[w, 0], point[w, 1], normal[w, 0], \
+            normal[w, 1]
+        for b in range(lo, hi):
+            old = slip[q, b]
+            touch, overlap, fx, fy, torque, _, new, slip_rate, booked, r_dn, r_dt, r_dc, \
+                r_wk, pe, es = law.wall_law(
+                    x[i, b], y[i, b], vx[i, b], vy[i, b], omega[i, b], old, radius_i, point_x,
+                    point_y, normal_x, normal_y, hertz[q, b], k_coef[q, b], cn_coef[q, b],
+                    ct_coef[q, b], mu[q, b], coulomb_total, exact_arm, truncate, True)
+            reset = 0.0 if old != 0.0 else old
+            truncated = new if touch else reset
+            slip[q, b] = truncated if truncate else old
+            ledger[dem.FRICTION_LOSS, b] += booked
+            dslip[q, b] = slip_rate
+            rate_dn[b] += r_dn
+            rate_dt[b] += r_dt
+            rate_dc[b] += r_dc
+            rate_wk[b] += r_wk
+            elastic[b] += pe
+            spring[b] += es
+            dvx[i, b] -= fx
+            dvy[i, b] -= fy
+            domega[i, b] -= torque
+            ratio = overlap / radius_i
+            worst[b] = ratio if ratio > worst[b] else worst[b]
+
+
+@jit(inline="always")
+def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncate, probe):
+    """:func:`dem.evaluate` for lanes lo:hi (sensor sums: :func:`_sensors`)."""
+    n = topology.radius.shape[0]
+    _clear(lo, hi, dst, src, n)
+    rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst = probe[0], probe[1], \
+        probe[2], probe[3], probe[4], probe[5], probe[6]
+    for b in range(lo, hi):
+        rate_dn[b] = 0.0
+        rate_dt[b] = 0.0
+        rate_dc[b] = 0.0
+        rate_wk[b] = 0.0
+        elastic[b] = 0.0
+        spring[b] = 0.0
+        worst[b] = 0.0
+    _pairs(lo, hi, src, dst, pair_rows, topology, options, truncate, probe)
+    _walls(lo, hi, src, dst, wall_rows, topology, options, truncate, probe)
+    mass, inertia = topology.mass, topology.inertia
+    dvx, dvy, domega, dledger = dst[2], dst[3], dst[5], dst[8]
+    for p in range(n):
+        for b in range(lo, hi):
+            dvx[p, b] /= mass[p]
+            dvy[p, b] /= mass[p]
+            domega[p, b] /= inertia[p]
+    for b in range(lo, hi):
+        dledger[0, b] = rate_dn[b]
+        dledger[1, b] = rate_dt[b]
+        dledger[2, b] = rate_dc[b]
+        dledger[3, b] = rate_wk[b]
+
+
+@jit(inline="always")
+def _sensors(lo, hi, topology, probe):
+    """Sensor sums (dem.evaluate's front/back) from the pairs' x-forces, lanes lo:hi."""
+    pair_i, pair_j, sensor_slot, x0 = topology.pair_i, topology.pair_j, \
+        topology.sensor_slot, topology.x0
+    front, back, pair_fx = probe[7], probe[8], probe[9]
+    for s in range(front.shape[0]):
+        for b in range(lo, hi):
+            front[s, b] = 0.0
+            back[s, b] = 0.0
+    for c in range(pair_i.shape[0]):
+        i = pair_i[c]
+        j = pair_j[c]
+        s = sensor_slot[i]
+        if s >= 0 and x0[j] != x0[i]:
+            side = front if x0[j] > x0[i] else back
+            for b in range(lo, hi):
+                side[s, b] -= pair_fx[c, b]
+        s = sensor_slot[j]
+        if s >= 0 and x0[i] != x0[j]:
+            side = front if x0[i] > x0[j] else back
+            for b in range(lo, hi):
+                side[s, b] += pair_fx[c, b]
+
+
+@jit(inline="always")
+def _record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
+    """dem.record_step for each running lane of lo:hi; returns how many still run.
+
+    A lane whose sample shows it unstable gets its status and stopped step
+    set, and is neither sampled nor written from then on.
+    """
+    status, stopped, deepest = lanes
+    sensor_force, energy_out, initial_energy = outputs.sensor_force, outputs.energy, \
+        outputs.initial_energy
+    vx, vy, omega, ledger = state[2], state[3], state[5], state[8]
+    mass, inertia = topology.mass, topology.inertia
+    front, back, elastic, spring, worst = probe[7], probe[8], probe[4], probe[5], probe[6]
+    sample = step % schedule.sensor_every == 0
+    running = 0
+    for b in range(lo, hi):
+        if status[b] != RUNNING:
+            continue
+        if sample:
+            deepest[b] = max(deepest[b], worst[b])
+            row = step // schedule.sensor_every
+            for s in range(front.shape[0]):
+                sensor_force[row, s, b] = 0.5 * (abs(front[s, b]) + abs(back[s, b]))
+            kinetic = 0.0
+            rotation = 0.0
+            for p in range(mass.shape[0]):
+                kinetic += 0.5 * mass[p] * (vx[p, b] * vx[p, b] + vy[p, b] * vy[p, b])
+                rotation += 0.5 * inertia[p] * omega[p, b] * omega[p, b]
+            energy_out[row, 0, b] = kinetic
+            energy_out[row, 1, b] = rotation
+            energy_out[row, 2, b] = elastic[b]
+            energy_out[row, 3, b] = spring[b]
+            for k in range(4):
+                energy_out[row, 4 + k, b] = ledger[k, b]
+            total = dem.ledger_total(energy_out[row, :, b])
+            if step == 0:
+                initial_energy[b] = total
+            code = dem.DONE
+            if not math.isfinite(total):
+                code = dem.NOT_FINITE
+            elif worst[b] > schedule.overlap_limit:
+                code = dem.OVERLAP
+            elif initial_energy[b] > 0.0 and abs(total - initial_energy[b]) \
+                    > schedule.ledger_tolerance * initial_energy[b]:
+                code = dem.LEDGER
+            if code != dem.DONE:
+                status[b] = code
+                stopped[b] = step
+                continue
+        if step % schedule.output_every == 0:
+            _write_state(b, step // schedule.output_every, state, outputs)
+        running += 1
+    return running
+
+
+@jit(inline="always")
+def _write_state(b, row, state, outputs):
+    x, y, vx, vy, angle, omega = state[0], state[1], state[2], state[3], state[4], state[5]
+    out_x, out_y, out_vx, out_vy, out_angle, out_omega = outputs.position_x, \
+        outputs.position_y, outputs.velocity_x, outputs.velocity_y, outputs.angle, outputs.omega
+    for p in range(x.shape[0]):
+        out_x[row, p, b] = x[p, b]
+        out_y[row, p, b] = y[p, b]
+        out_vx[row, p, b] = vx[p, b]
+        out_vy[row, p, b] = vy[p, b]
+        out_angle[row, p, b] = angle[p, b]
+        out_omega[row, p, b] = omega[p, b]
+
+
+@jit(inline="always")
+def _moved_sq(lo, hi, state, reference_x, reference_y, status):
+    """Largest squared displacement of a running lane's particle since the lists were built."""
+    x, y = state[0], state[1]
+    worst = 0.0
+    for b in range(lo, hi):
+        if status[b] != RUNNING:
+            continue
+        for p in range(x.shape[0]):
+            dx = x[p, b] - reference_x[p, b]
+            dy = y[p, b] - reference_y[p, b]
+            worst = max(worst, dx * dx + dy * dy)
+    return worst
+
+
+@jit(inline="always")
+def _combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
+    """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's."""
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    for f in range(9):
+        y, k, y0, total, ys = state[f], k_stage[f], start[f], acc[f], stage[f]
+        for r in range(y.shape[0]):
+            if stage_index == 0:
+                for b in range(lo, hi):
+                    y0[r, b] = y[r, b]
+                    total[r, b] = k[r, b]
+                    ys[r, b] = y0[r, b] + half * k[r, b]
+            elif stage_index == 3:
+                for b in range(lo, hi):
+                    y[r, b] = y0[r, b] + sixth * (total[r, b] + k[r, b])
+            else:
+                h = half if stage_index == 1 else dt
+                for b in range(lo, hi):
+                    total[r, b] += 2.0 * k[r, b]
+                    ys[r, b] = y0[r, b] + h * k[r, b]
+
+
+@jit(inline="always")
+def _run_chunk(lo, hi, step, state, k_stage, start, acc, stage, pair_rows, wall_rows,
+               topology, options, schedule, reference_x, reference_y, outputs, lanes, probe):
+    """rk4.integrate for lanes lo:hi; returns (DONE or REBUILD, step reached)."""
+    while True:
+        at_end = step >= schedule.step_end
+        if at_end and step < schedule.total_steps:
+            return dem.DONE, step
+        if not at_end and _moved_sq(lo, hi, state, reference_x, reference_y, lanes.status) \
+                > schedule.half_skin_sq:
+            return dem.REBUILD, step
+        for stage_index in range(4):
+            source = state if stage_index == 0 else stage
+            _evaluate(lo, hi, source, k_stage, pair_rows, wall_rows, topology, options,
+                      stage_index == 0, probe)
+            if stage_index == 0:
+                if step % schedule.sensor_every == 0:
+                    _sensors(lo, hi, topology, probe)
+                running = _record(lo, hi, step, state, topology, schedule, probe, outputs,
+                                  lanes)
+                if running == 0 or at_end:
+                    return dem.DONE, step
+            _combine(lo, hi, stage_index, state, k_stage, start, acc, stage, schedule.dt)
+        step += 1
+
+
+@jit(parallel=True)
+def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, start, acc, stage,
+                   pair_rows, wall_rows, topology, options, schedule, reference_x,
+                   reference_y, outputs, lanes, probe):
+    """Advance every chunk of lanes (bounds[k]:bounds[k + 1]) by RK4 from chunk_step[k].
+
+    state, k_stage, start, acc, stage: :data:`Fields` (the last four scratch);
+    pair_rows, wall_rows: :data:`LawRows`; topology: :data:`Topology`;
+    options: dem.LawOptions; schedule: dem.Schedule (its step_end for all
+    chunks); reference_x, reference_y (N, B): positions when the lists were
+    built; outputs: :data:`LaneOutputs`; lanes: :data:`Lanes`; probe: scratch
+    (:func:`new_probe`). Runs the chunks whose chunk_status is not DONE
+    (a finished chunk is DONE); sets chunk_status[k] (DONE or REBUILD) and
+    chunk_step[k] (the step reached).
+    """
+    for k in prange(bounds.shape[0] - 1):
+        if chunk_status[k] != dem.DONE:
+            status, step = _run_chunk(bounds[k], bounds[k + 1], chunk_step[k], state,
+                                      k_stage, start, acc, stage, pair_rows, wall_rows,
+                                      topology, options, schedule, reference_x, reference_y,
+                                      outputs, lanes, probe)
+            chunk_status[k] = status
+            chunk_step[k] = step
+
+
+# this kernel compiles in dem's and law's: its cache must follow those files
+_jit.stamp_with_sources(globals(), dem, law, _jit, sys.modules[__name__])

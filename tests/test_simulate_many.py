@@ -1,0 +1,99 @@
+"""simulate_many (granchan.ensemble): batches of runs that share a packing topology."""
+
+import platform
+import re
+
+import numpy as np
+import pytest
+
+from granchan.kernels import ensemble
+from granchan.model.config import load_config
+from granchan.simulate import simulate, simulate_many
+
+# hex packing with an end wall and a fast striker: sliding contacts, wall
+# contacts, contacts that open, and contact-list rebuilds
+WIDE = """
+[geometry]
+kind = "hex-packing"
+rows = 3
+columns = 8
+end = "wall"
+[striker]
+velocity = 10.0
+[solver]
+dt = 2e-7
+duration = 4e-4
+output_every = 50
+"""
+
+MEMBERS = [
+    [],
+    ["contact.friction=0.3", "contact.wall_friction=0.05"],
+    ["contact.axial_damping=0.02", "contact.torque_arm=paper"],
+    ["striker.velocity=4.0", "contact.tangential=false"],
+    ["contact.rotational_damping=0.0", "contact.wall_tangential_stiffness=mindlin"],
+]
+
+FIELDS = ("time", "position", "velocity", "angle", "omega", "sensor_time", "sensor_force")
+
+
+def configs(members=MEMBERS, extra=()):
+    return [load_config(text=WIDE, overrides=list(m) + list(extra)) for m in members]
+
+
+def assert_same_run(alone, batched):
+    assert batched.status == alone.status and batched.message == alone.message
+    assert batched.steps == alone.steps
+    for name in FIELDS:
+        assert np.array_equal(getattr(alone, name), getattr(batched, name)), name
+    for term, series in alone.energy.items():
+        assert np.array_equal(series, batched.energy[term]), term
+    assert batched.initial_energy == alone.initial_energy
+    assert batched.max_overlap_ratio == alone.max_overlap_ratio
+    assert batched.extras == alone.extras
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_each_member_is_its_single_run_bit_for_bit(threads):
+    runs = configs()
+    batched = simulate_many(runs, threads=threads)
+    alone = [simulate(c) for c in runs]
+    assert sum(r.rebuilds for r in alone) > 0  # the shared lists were rebuilt too
+    assert batched[0].rebuilds > 0
+    for single, member in zip(alone, batched):
+        assert single.complete
+        assert_same_run(single, member)
+
+
+def test_an_unstable_member_stops_alone():
+    # a far too fast striker overlaps beyond the limit; the others finish
+    runs = configs([[], ["striker.velocity=400.0"], ["contact.friction=0.2"]])
+    batched = simulate_many(runs)
+    alone = [simulate(c) for c in runs]
+    assert [r.status for r in batched] == ["complete", "unstable", "complete"]
+    assert batched[1].steps < batched[0].steps
+    for single, member in zip(alone, batched):
+        assert_same_run(single, member)
+
+
+def test_configs_that_cannot_share_a_kernel_run_alone():
+    runs = configs([[], ["solver.integrator=verlet"], ["geometry.columns=6"], []])
+    batched = simulate_many(runs)
+    assert batched[1].extras["integrator"] == "verlet"
+    for config, member in zip(runs, batched):
+        assert_same_run(simulate(config), member)
+
+
+@pytest.mark.xfail(strict=True, reason="the ensemble law does not vectorize yet: Numba finds "
+                   "aliases among the tuple-unpacked field blocks and adds no noalias")
+def test_the_ensemble_law_compiles_to_packed_sqrt():
+    flags = ""
+    if platform.system() == "Linux":
+        with open("/proc/cpuinfo") as cpuinfo:
+            flags = cpuinfo.read()
+    if " avx" not in flags:
+        pytest.skip("this CPU has no AVX")
+    simulate_many(configs(MEMBERS[:2], ["solver.duration=1e-6"]))
+    asm = "".join(ensemble.integrate_many.inspect_asm(s)
+                  for s in ensemble.integrate_many.signatures)
+    assert re.search(r"vsqrtpd\s+%[yz]mm", asm)
