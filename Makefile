@@ -110,3 +110,7 @@ clean-figures:  ## remove the figure images and the run cache (keeps figures/REP
 clean:  ## remove runs and caches (keeps .venv)
 	rm -rf runs .pytest_cache
 	find granchan -name '__pycache__' -type d -prune -exec rm -rf {} +
+
+.PHONY: bench-ensemble
+bench-ensemble: $(STAMP)  ## ensemble runs (simulate_many): ns per bead-step-run for B = 1..128 on 1 and 2 threads, runs/min, bytes/bead
+	$(PY) benchmarks/ensemble.py

@@ -11,8 +11,10 @@ FMA, min/max: see tests/test_kernels_ensemble.py). Three things make it vectoriz
   so LLVM needs no overlap checks between blocks;
 - the batch width is a runtime value (a compile-time width gets the loop
   fully unrolled and then not vectorized);
-- open contacts are not skipped: the law clamps their sqrt/division
-  arguments and selects zeros, so every lane does the same arithmetic.
+- a contact open in some lanes is not skipped there: the law clamps its
+  sqrt/division arguments and selects zeros, so every lane does the same
+  arithmetic (a contact open in every lane of a chunk is skipped, as the
+  scalar kernel skips it).
 
 Each lane does exactly what the scalar :func:`granchan.kernels.rk4.integrate`
 does, in the same order, so its numbers are the scalar run's bit for bit
@@ -93,6 +95,17 @@ def new_probe(n_pairs, n_sensors, width):
 
 
 @jit(inline="always")
+def _skip(lo, hi, c, slip, dslip, force_x, truncate):
+    """Contact c is open in every lane: what the law gives an open contact, without it."""
+    for b in range(lo, hi):
+        old = slip[c, b]
+        reset = 0.0 if old != 0.0 else old
+        slip[c, b] = reset if truncate else old
+        dslip[c, b] = 0.0
+        force_x[c, b] = 0.0
+
+
+@jit(inline="always")
 def _pairs(lo, hi, src, dst, rows, topology, options, truncate, probe):
     """Every pair contact's law for lanes lo:hi, added to dst and the probe sums."""
     x, y, vx, vy, omega, slip, ledger = src[0], src[1], src[2], src[3], src[5], src[6], src[8]
@@ -109,6 +122,15 @@ def _pairs(lo, hi, src, dst, rows, topology, options, truncate, probe):
         radius_i = radius[i]
         radius_j = radius[j]
         smaller = min(radius_i, radius_j)
+        reach = radius_i + radius_j
+        touching = False  # in any lane (the scalar kernel's test; NaN counts as touching)
+        for b in range(lo, hi):
+            dx = x[j, b] - x[i, b]
+            dy = y[j, b] - y[i, b]
+            touching |= not dx * dx + dy * dy >= reach * reach
+        if not touching:
+            _skip(lo, hi, c, slip, dslip, pair_fx, truncate)
+            continue
         for b in range(lo, hi):
             old = slip[c, b]
             touch, overlap, fx, fy, torque_i, torque_j, new, slip_rate, booked, r_dn, r_dt, \
@@ -159,6 +181,13 @@ def _walls(lo, hi, src, dst, rows, topology, options, truncate, probe):
         radius_i = radius[i]
         point_x, point_y, normal_x, normal_y = point[w, 0], point[w, 1], normal[w, 0], \
             normal[w, 1]
+        touching = False
+        for b in range(lo, hi):
+            dist = (x[i, b] - point_x) * normal_x + (y[i, b] - point_y) * normal_y
+            touching |= not radius_i - dist <= 0.0
+        if not touching:
+            _skip(lo, hi, q, slip, dslip, dslip, truncate)
+            continue
         for b in range(lo, hi):
             old = slip[q, b]
             touch, overlap, fx, fy, torque, _, new, slip_rate, booked, r_dn, r_dt, r_dc, \

@@ -1,0 +1,79 @@
+"""Ensemble kernel cost: ns per bead per RK4 step per run, runs per minute, bytes per bead.
+
+For B = 1, 4, 8, ..., 128 members of the paper's 1-2-1 run (configs/hex121.toml,
+each member with its own friction and striker speed) on 1 and 2 threads it
+prints the wall time of ``simulate_many`` per bead, step and run (best of
+--repeat), next to the single-run kernel (``simulate`` one after another);
+then the runs per minute of --points paper runs of the full duration, both
+ways, and the bytes per bead the batch's arrays take. Usage:
+
+    python benchmarks/ensemble.py [--duration 2e-4] [--repeat 3] [--points 64]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from granchan.ensemble import _Batch
+from granchan.model.config import load_config
+from granchan.model.geometry import build_packing
+from granchan.model.precompress import precompress
+from granchan.simulate import simulate, simulate_many
+
+WIDTHS = (1, 4, 8, 16, 32, 64, 128)
+
+
+def members(base, count):
+    return [base.with_overrides({"contact.friction": 0.05 + 0.2 * k / count,
+                                 "striker.velocity": 0.5 + 0.01 * k}) for k in range(count)]
+
+
+def best_of(repeat, work):
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        work()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def batch_bytes(configs):
+    batch = _Batch(configs, [precompress(build_packing(c), c) for c in configs])
+    arrays = [*batch.state, *(a for f in batch.scratch for a in f), *batch.pair_rows,
+              *batch.wall_rows, *batch.probe, *batch.outputs]
+    return sum(a.nbytes for a in arrays)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=2e-4)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--points", type=int, default=64)
+    args = parser.parse_args()
+    base = load_config("configs/hex121.toml", overrides=[f"solver.duration={args.duration}"])
+    beads = build_packing(base).size
+    steps = int(round(base.solver.duration / base.solver.dt))
+    simulate_many(members(base, 2))  # compile / load the kernels
+    simulate(base)
+    single = best_of(args.repeat, lambda: simulate(base)) / (steps * beads)
+    print(f"single-run kernel: {single * 1e9:.1f} ns per bead per step")
+    print("| B | threads | ns / bead / step / run | bytes / bead |")
+    print("| --- | --- | --- | --- |")
+    for width in WIDTHS:
+        configs = members(base, width)
+        per_bead = batch_bytes(configs) / (beads * width)
+        for threads in (1, 2):
+            seconds = best_of(args.repeat, lambda: simulate_many(configs, threads=threads))
+            print(f"| {width} | {threads} | {seconds / (steps * beads * width) * 1e9:.1f} | "
+                  f"{per_bead:.0f} |", flush=True)
+    paper = load_config("configs/hex121.toml")
+    configs = members(paper, args.points)
+    alone = best_of(1, lambda: [simulate(c) for c in configs])
+    together = best_of(1, lambda: simulate_many(configs))
+    print(f"{args.points} paper runs: {60 * args.points / alone:.0f} runs/min one by one, "
+          f"{60 * args.points / together:.0f} runs/min through simulate_many")
+
+
+if __name__ == "__main__":
+    main()
