@@ -5,7 +5,8 @@ each member with its own friction and striker speed) on 1 and 2 threads it
 prints the wall time of ``simulate_many`` per bead, step and run (best of
 --repeat), next to the single-run kernel (``simulate`` one after another);
 then the runs per minute of --points paper runs of the full duration, both
-ways, and the bytes per bead the batch's arrays take. Usage:
+ways, and the bytes per bead and run the batch's arrays take (working arrays
+and outputs apart; B = 1 runs the single-run kernel). Usage:
 
     python benchmarks/ensemble.py [--duration 2e-4] [--repeat 3] [--points 64]
 """
@@ -39,10 +40,12 @@ def best_of(repeat, work):
 
 
 def batch_bytes(configs):
+    """Bytes of a batch's working arrays (state, RK4 scratch, coefficient rows, probe)
+    and of its output arrays (samples and saved states)."""
     batch = _Batch(configs, [precompress(build_packing(c), c) for c in configs])
-    arrays = [*batch.state, *(a for f in batch.scratch for a in f), *batch.pair_rows,
-              *batch.wall_rows, *batch.probe, *batch.outputs]
-    return sum(a.nbytes for a in arrays)
+    working = [*batch.state, *(a for f in batch.scratch for a in f), *batch.pair_rows,
+               *batch.wall_rows, *batch.probe]
+    return sum(a.nbytes for a in working), sum(a.nbytes for a in batch.outputs)
 
 
 def main():
@@ -58,15 +61,16 @@ def main():
     simulate(base)
     single = best_of(args.repeat, lambda: simulate(base)) / (steps * beads)
     print(f"single-run kernel: {single * 1e9:.1f} ns per bead per step")
-    print("| B | threads | ns / bead / step / run | bytes / bead |")
-    print("| --- | --- | --- | --- |")
+    print("| B | threads | ns / bead / step / run | working bytes / bead / run | "
+          "output bytes / bead / run |")
+    print("| --- | --- | --- | --- | --- |")
     for width in WIDTHS:
         configs = members(base, width)
-        per_bead = batch_bytes(configs) / (beads * width)
+        working, output = (b / (beads * width) for b in batch_bytes(configs))
         for threads in (1, 2):
             seconds = best_of(args.repeat, lambda: simulate_many(configs, threads=threads))
             print(f"| {width} | {threads} | {seconds / (steps * beads * width) * 1e9:.1f} | "
-                  f"{per_bead:.0f} |", flush=True)
+                  f"{working:.0f} | {output:.0f} |", flush=True)
     paper = load_config("configs/hex121.toml")
     configs = members(paper, args.points)
     alone = best_of(1, lambda: [simulate(c) for c in configs])

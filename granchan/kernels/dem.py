@@ -97,6 +97,9 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
       from beads initially ahead / behind it) and probe.energy (N_ENERGY,) [J],
       and probe.worst[0] = largest overlap / radius.
     """
+    # (One function past 80 lines on purpose: splitting its loops into helpers
+    # that take arrays makes Numba count references on every call, measured
+    # at 15-25% of a small run's step; see kernels/rk4.py.)
     pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef = contacts
     radius, mass, inertia, wall_point, wall_normal = bodies
     coulomb_total, exact_arm = options

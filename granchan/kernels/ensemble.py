@@ -27,17 +27,16 @@ a lane that goes unstable stops alone: its status and step are recorded and
 it is no longer sampled, checked or written, while the other lanes go on.
 """
 
-import math
 import sys
 from collections import namedtuple
 
 import numpy as np
 from numba import prange
 
-from granchan.kernels import _jit, dem, law
+from granchan.kernels import _jit, dem, lanes, law
 from granchan.kernels._jit import jit
 
-RUNNING = -1  # a lane's status while it runs; else a dem status code
+RUNNING = lanes.RUNNING
 
 # The integrated state of B lanes: x, y, vx, vy, angle, omega (N, B);
 # pair_slip (P, B); wall_slip (Q, B); ledger (4, B) (D_n, D_t, D_c, W_K)
@@ -270,90 +269,6 @@ def _sensors(lo, hi, topology, probe):
 
 
 @jit(inline="always")
-def _record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
-    """dem.record_step for each running lane of lo:hi; returns how many still run.
-
-    A lane whose sample shows it unstable gets its status and stopped step
-    set, and is neither sampled nor written from then on.
-    """
-    status, stopped, deepest = lanes
-    sensor_force, energy_out, initial_energy = outputs.sensor_force, outputs.energy, \
-        outputs.initial_energy
-    vx, vy, omega, ledger = state[2], state[3], state[5], state[8]
-    mass, inertia = topology.mass, topology.inertia
-    front, back, elastic, spring, worst = probe[7], probe[8], probe[4], probe[5], probe[6]
-    sample = step % schedule.sensor_every == 0
-    running = 0
-    for b in range(lo, hi):
-        if status[b] != RUNNING:
-            continue
-        if sample:
-            deepest[b] = max(deepest[b], worst[b])
-            row = step // schedule.sensor_every
-            for s in range(front.shape[0]):
-                sensor_force[row, s, b] = 0.5 * (abs(front[s, b]) + abs(back[s, b]))
-            kinetic = 0.0
-            rotation = 0.0
-            for p in range(mass.shape[0]):
-                kinetic += 0.5 * mass[p] * (vx[p, b] * vx[p, b] + vy[p, b] * vy[p, b])
-                rotation += 0.5 * inertia[p] * omega[p, b] * omega[p, b]
-            energy_out[row, 0, b] = kinetic
-            energy_out[row, 1, b] = rotation
-            energy_out[row, 2, b] = elastic[b]
-            energy_out[row, 3, b] = spring[b]
-            for k in range(4):
-                energy_out[row, 4 + k, b] = ledger[k, b]
-            total = dem.ledger_total(energy_out[row, :, b])
-            if step == 0:
-                initial_energy[b] = total
-            code = dem.DONE
-            if not math.isfinite(total):
-                code = dem.NOT_FINITE
-            elif worst[b] > schedule.overlap_limit:
-                code = dem.OVERLAP
-            elif initial_energy[b] > 0.0 and abs(total - initial_energy[b]) \
-                    > schedule.ledger_tolerance * initial_energy[b]:
-                code = dem.LEDGER
-            if code != dem.DONE:
-                status[b] = code
-                stopped[b] = step
-                continue
-        if step % schedule.output_every == 0:
-            _write_state(b, step // schedule.output_every, state, outputs)
-        running += 1
-    return running
-
-
-@jit(inline="always")
-def _write_state(b, row, state, outputs):
-    x, y, vx, vy, angle, omega = state[0], state[1], state[2], state[3], state[4], state[5]
-    out_x, out_y, out_vx, out_vy, out_angle, out_omega = outputs.position_x, \
-        outputs.position_y, outputs.velocity_x, outputs.velocity_y, outputs.angle, outputs.omega
-    for p in range(x.shape[0]):
-        out_x[row, p, b] = x[p, b]
-        out_y[row, p, b] = y[p, b]
-        out_vx[row, p, b] = vx[p, b]
-        out_vy[row, p, b] = vy[p, b]
-        out_angle[row, p, b] = angle[p, b]
-        out_omega[row, p, b] = omega[p, b]
-
-
-@jit(inline="always")
-def _moved_sq(lo, hi, state, reference_x, reference_y, status):
-    """Largest squared displacement of a running lane's particle since the lists were built."""
-    x, y = state[0], state[1]
-    worst = 0.0
-    for b in range(lo, hi):
-        if status[b] != RUNNING:
-            continue
-        for p in range(x.shape[0]):
-            dx = x[p, b] - reference_x[p, b]
-            dy = y[p, b] - reference_y[p, b]
-            worst = max(worst, dx * dx + dy * dy)
-    return worst
-
-
-@jit(inline="always")
 def _combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
     """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's."""
     half = 0.5 * dt
@@ -378,14 +293,16 @@ def _combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
 
 @jit(inline="always")
 def _run_chunk(lo, hi, step, state, k_stage, start, acc, stage, pair_rows, wall_rows,
-               topology, options, schedule, reference_x, reference_y, outputs, lanes, probe):
+               topology, options, schedule, reference_x, reference_y, outputs, lane_state,
+               probe):
     """rk4.integrate for lanes lo:hi; returns (DONE or REBUILD, step reached)."""
     while True:
         at_end = step >= schedule.step_end
         if at_end and step < schedule.total_steps:
             return dem.DONE, step
-        if not at_end and _moved_sq(lo, hi, state, reference_x, reference_y, lanes.status) \
-                > schedule.half_skin_sq:
+        moved = 0.0 if at_end else lanes.moved_sq(lo, hi, state, reference_x, reference_y,
+                                                  lane_state.status)
+        if moved > schedule.half_skin_sq:
             return dem.REBUILD, step
         for stage_index in range(4):
             source = state if stage_index == 0 else stage
@@ -394,8 +311,8 @@ def _run_chunk(lo, hi, step, state, k_stage, start, acc, stage, pair_rows, wall_
             if stage_index == 0:
                 if step % schedule.sensor_every == 0:
                     _sensors(lo, hi, topology, probe)
-                running = _record(lo, hi, step, state, topology, schedule, probe, outputs,
-                                  lanes)
+                running = lanes.record(lo, hi, step, state, topology, schedule, probe,
+                                       outputs, lane_state)
                 if running == 0 or at_end:
                     return dem.DONE, step
             _combine(lo, hi, stage_index, state, k_stage, start, acc, stage, schedule.dt)
@@ -405,14 +322,14 @@ def _run_chunk(lo, hi, step, state, k_stage, start, acc, stage, pair_rows, wall_
 @jit(parallel=True)
 def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, start, acc, stage,
                    pair_rows, wall_rows, topology, options, schedule, reference_x,
-                   reference_y, outputs, lanes, probe):
+                   reference_y, outputs, lane_state, probe):
     """Advance every chunk of lanes (bounds[k]:bounds[k + 1]) by RK4 from chunk_step[k].
 
     state, k_stage, start, acc, stage: :data:`Fields` (the last four scratch);
     pair_rows, wall_rows: :data:`LawRows`; topology: :data:`Topology`;
     options: dem.LawOptions; schedule: dem.Schedule (its step_end for all
     chunks); reference_x, reference_y (N, B): positions when the lists were
-    built; outputs: :data:`LaneOutputs`; lanes: :data:`Lanes`; probe: scratch
+    built; outputs: :data:`LaneOutputs`; lane_state: :data:`Lanes`; probe: scratch
     (:func:`new_probe`). Runs the chunks whose chunk_status is not DONE
     (a finished chunk is DONE); sets chunk_status[k] (DONE or REBUILD) and
     chunk_step[k] (the step reached).
@@ -422,10 +339,10 @@ def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, start, acc,
             status, step = _run_chunk(bounds[k], bounds[k + 1], chunk_step[k], state,
                                       k_stage, start, acc, stage, pair_rows, wall_rows,
                                       topology, options, schedule, reference_x, reference_y,
-                                      outputs, lanes, probe)
+                                      outputs, lane_state, probe)
             chunk_status[k] = status
             chunk_step[k] = step
 
 
-# this kernel compiles in dem's and law's: its cache must follow those files
-_jit.stamp_with_sources(globals(), dem, law, _jit, sys.modules[__name__])
+# this kernel compiles in dem's, lanes' and law's: its cache must follow those files
+_jit.stamp_with_sources(globals(), dem, lanes, law, _jit, sys.modules[__name__])

@@ -57,6 +57,9 @@ def integrate(state, step, contacts, bodies, options, sensing, schedule, referen
     the stage updates on threads.
     Returns (status, step reached, largest overlap / R over the samples).
     """
+    # (One function past 80 lines on purpose: splitting its loops into helpers
+    # that take arrays makes Numba count references on every call, measured
+    # at 15-25% of a small run's step; see kernels/rk4.py.)
     n = bodies.radius.shape[0]
     at = dem.layout(n, contacts.pair_i.shape[0], contacts.wall_of.shape[0])
     n_sensors = outputs.sensor_force.shape[1]

@@ -1,0 +1,97 @@
+"""Per-lane bookkeeping of the ensemble kernel (granchan.kernels.ensemble).
+
+Samples, stability checks and state outputs lane by lane, as
+``dem.record_step`` does them for one run, and the half-skin check over the
+running lanes. Field arrays are (rows, B), the lane index last.
+"""
+
+import math
+
+from granchan.kernels import dem
+from granchan.kernels._jit import jit
+
+RUNNING = -1  # a lane's status while it runs; else a dem status code
+
+
+@jit(inline="always")
+def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
+    """dem.record_step for each running lane of lo:hi; returns how many still run.
+
+    A lane whose sample shows it unstable gets its status and stopped step
+    set, and is neither sampled nor written from then on.
+    """
+    status, stopped, deepest = lanes
+    sensor_force, energy_out, initial_energy = outputs.sensor_force, outputs.energy, \
+        outputs.initial_energy
+    vx, vy, omega, ledger = state[2], state[3], state[5], state[8]
+    mass, inertia = topology.mass, topology.inertia
+    front, back, elastic, spring, worst = probe[7], probe[8], probe[4], probe[5], probe[6]
+    sample = step % schedule.sensor_every == 0
+    running = 0
+    for b in range(lo, hi):
+        if status[b] != RUNNING:
+            continue
+        if sample:
+            deepest[b] = max(deepest[b], worst[b])
+            row = step // schedule.sensor_every
+            for s in range(front.shape[0]):
+                sensor_force[row, s, b] = 0.5 * (abs(front[s, b]) + abs(back[s, b]))
+            kinetic = 0.0
+            rotation = 0.0
+            for p in range(mass.shape[0]):
+                kinetic += 0.5 * mass[p] * (vx[p, b] * vx[p, b] + vy[p, b] * vy[p, b])
+                rotation += 0.5 * inertia[p] * omega[p, b] * omega[p, b]
+            energy_out[row, 0, b] = kinetic
+            energy_out[row, 1, b] = rotation
+            energy_out[row, 2, b] = elastic[b]
+            energy_out[row, 3, b] = spring[b]
+            for k in range(4):
+                energy_out[row, 4 + k, b] = ledger[k, b]
+            total = dem.ledger_total(energy_out[row, :, b])
+            if step == 0:
+                initial_energy[b] = total
+            code = dem.DONE
+            if not math.isfinite(total):
+                code = dem.NOT_FINITE
+            elif worst[b] > schedule.overlap_limit:
+                code = dem.OVERLAP
+            elif initial_energy[b] > 0.0 and abs(total - initial_energy[b]) \
+                    > schedule.ledger_tolerance * initial_energy[b]:
+                code = dem.LEDGER
+            if code != dem.DONE:
+                status[b] = code
+                stopped[b] = step
+                continue
+        if step % schedule.output_every == 0:
+            write_state(b, step // schedule.output_every, state, outputs)
+        running += 1
+    return running
+
+
+@jit(inline="always")
+def write_state(b, row, state, outputs):
+    x, y, vx, vy, angle, omega = state[0], state[1], state[2], state[3], state[4], state[5]
+    out_x, out_y, out_vx, out_vy, out_angle, out_omega = outputs.position_x, \
+        outputs.position_y, outputs.velocity_x, outputs.velocity_y, outputs.angle, outputs.omega
+    for p in range(x.shape[0]):
+        out_x[row, p, b] = x[p, b]
+        out_y[row, p, b] = y[p, b]
+        out_vx[row, p, b] = vx[p, b]
+        out_vy[row, p, b] = vy[p, b]
+        out_angle[row, p, b] = angle[p, b]
+        out_omega[row, p, b] = omega[p, b]
+
+
+@jit(inline="always")
+def moved_sq(lo, hi, state, reference_x, reference_y, status):
+    """Largest squared displacement of a running lane's particle since the lists were built."""
+    x, y = state[0], state[1]
+    worst = 0.0
+    for b in range(lo, hi):
+        if status[b] != RUNNING:
+            continue
+        for p in range(x.shape[0]):
+            dx = x[p, b] - reference_x[p, b]
+            dy = y[p, b] - reference_y[p, b]
+            worst = max(worst, dx * dx + dy * dy)
+    return worst
