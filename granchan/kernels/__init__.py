@@ -1,9 +1,15 @@
 """Numba kernels: arrays and floats in, arrays out; no config, no I/O.
 
+- :mod:`granchan.kernels.law`: the contact law (the one source every kernel inlines).
+- :mod:`granchan.kernels.dem`: state layout, named input tuples, the serial
+  force evaluation and per-step bookkeeping; :mod:`granchan.kernels.parallel`
+  its threaded twin.
+- :mod:`granchan.kernels.rk4`, :mod:`granchan.kernels.verlet`: the time loops.
+- :mod:`granchan.kernels.ensemble`, :mod:`granchan.kernels.lanes`: RK4 for a
+  batch of runs sharing a topology (``granchan.simulate.simulate_many``).
 - :mod:`granchan.kernels.neighbors`: candidate contact lists (cell grid,
   Verlet skin) and carrying tangential displacements across rebuilds.
-- :mod:`granchan.kernels.dem`: contact forces, the energy ledger and the RK4
-  time loop.
 
-Every kernel is compiled with the one policy in :mod:`granchan.kernels._jit`.
+Every kernel is compiled with the one policy in :mod:`granchan.kernels._jit`
+(docs/kernels.md).
 """
