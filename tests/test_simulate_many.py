@@ -85,9 +85,8 @@ def test_configs_that_cannot_share_a_kernel_run_alone():
 
 
 @pytest.mark.xfail(strict=True, reason="the ensemble law does not vectorize yet: Numba marks "
-                   "a prange body's arguments noalias only when the body copies no tuple or "
-                   "bool (the law returns a tuple), so LLVM keeps the lane loop scalar "
-                   "(docs/kernels.md)")
+                   "a prange body's arguments noalias only when its alias map is empty, and "
+                   "the kernel body still has aliases (docs/kernels.md)")
 def test_the_ensemble_law_compiles_to_packed_sqrt():
     flags = ""
     if platform.system() == "Linux":

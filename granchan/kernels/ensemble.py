@@ -59,6 +59,32 @@ LaneOutputs = namedtuple("LaneOutputs", ["sensor_force", "energy", "position_x",
 Lanes = namedtuple("Lanes", ["status", "stopped", "deepest"])
 
 
+@jit(forceinline=True)
+def _pair(dx, dy, rvx, rvy, omega_i, omega_j, slip, radius_i, radius_j, hertz, k_coef, cn_coef,
+          ct_coef, mu, coulomb_total, exact_arm, truncate):
+    """law.pair_law for one lane, branch-free; touch as 1.0/0.0, truncate an int.
+
+    A thin wrapper that LLVM inlines (``forceinline``): called rather than
+    inlined by Numba, it leaves the lane loop free of the tuple and bool
+    copies that would keep Numba from marking the kernel's arrays noalias.
+    """
+    r = law.pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, radius_i, radius_j, hertz,
+                     k_coef, cn_coef, ct_coef, mu, coulomb_total, exact_arm, truncate != 0, True)
+    return (1.0 if r[0] else 0.0, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10],
+            r[11], r[12], r[13], r[14])
+
+
+@jit(forceinline=True)
+def _wall(x, y, vx, vy, omega, slip, radius, point_x, point_y, normal_x, normal_y, hertz,
+          k_coef, cn_coef, ct_coef, mu, coulomb_total, exact_arm, truncate):
+    """law.wall_law for one lane, as :func:`_pair`."""
+    r = law.wall_law(x, y, vx, vy, omega, slip, radius, point_x, point_y, normal_x, normal_y,
+                     hertz, k_coef, cn_coef, ct_coef, mu, coulomb_total, exact_arm,
+                     truncate != 0, True)
+    return (1.0 if r[0] else 0.0, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10],
+            r[11], r[12], r[13], r[14])
+
+
 def new_fields(n, n_pairs, n_wall, width):
     """Zeroed :data:`Fields` for ``width`` lanes."""
     return Fields(*(np.zeros((n, width)) for _ in range(6)), np.zeros((n_pairs, width)),
@@ -68,8 +94,15 @@ def new_fields(n, n_pairs, n_wall, width):
 @jit(inline="always")
 def _clear(lo, hi, dst, src, n):
     """deriv of positions/angles = velocities/spins; force sums to 0."""
-    dx, dy, dvx, dvy, dangle, domega = dst[0], dst[1], dst[2], dst[3], dst[4], dst[5]
-    vx, vy, omega = src[2], src[3], src[5]
+    dx = dst[0]
+    dy = dst[1]
+    dvx = dst[2]
+    dvy = dst[3]
+    dangle = dst[4]
+    domega = dst[5]
+    vx = src[2]
+    vy = src[3]
+    omega = src[5]
     for p in range(n):
         for b in range(lo, hi):
             dx[p, b] = vx[p, b]
@@ -99,7 +132,7 @@ def _skip(lo, hi, c, slip, dslip, force_x, truncate):
     for b in range(lo, hi):
         old = slip[c, b]
         reset = 0.0 if old != 0.0 else old
-        slip[c, b] = reset if truncate else old
+        slip[c, b] = reset if truncate != 0 else old
         dslip[c, b] = 0.0
         force_x[c, b] = 0.0
 
@@ -107,13 +140,34 @@ def _skip(lo, hi, c, slip, dslip, force_x, truncate):
 @jit(inline="always")
 def _pairs(lo, hi, src, dst, rows, topology, options, truncate, probe):
     """Every pair contact's law for lanes lo:hi, added to dst and the probe sums."""
-    x, y, vx, vy, omega, slip, ledger = src[0], src[1], src[2], src[3], src[5], src[6], src[8]
-    dvx, dvy, domega, dslip = dst[2], dst[3], dst[5], dst[6]
-    hertz, k_coef, cn_coef, ct_coef, mu = rows
-    pair_i, pair_j, radius = topology.pair_i, topology.pair_j, topology.radius
-    coulomb_total, exact_arm = options
-    rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst = probe[0], probe[1], \
-        probe[2], probe[3], probe[4], probe[5], probe[6]
+    x = src[0]
+    y = src[1]
+    vx = src[2]
+    vy = src[3]
+    omega = src[5]
+    slip = src[6]
+    ledger = src[8]
+    dvx = dst[2]
+    dvy = dst[3]
+    domega = dst[5]
+    dslip = dst[6]
+    hertz = rows[0]
+    k_coef = rows[1]
+    cn_coef = rows[2]
+    ct_coef = rows[3]
+    mu = rows[4]
+    pair_i = topology.pair_i
+    pair_j = topology.pair_j
+    radius = topology.radius
+    coulomb_total = options[0]
+    exact_arm = options[1]
+    rate_dn = probe[0]
+    rate_dt = probe[1]
+    rate_dc = probe[2]
+    rate_wk = probe[3]
+    elastic = probe[4]
+    spring = probe[5]
+    worst = probe[6]
     pair_fx = probe[9]
     for c in range(pair_i.shape[0]):
         i = pair_i[c]
@@ -122,28 +176,29 @@ def _pairs(lo, hi, src, dst, rows, topology, options, truncate, probe):
         radius_j = radius[j]
         smaller = min(radius_i, radius_j)
         reach = radius_i + radius_j
-        touching = False  # in any lane (the scalar kernel's test; NaN counts as touching)
+        touching = 0  # in any lane (the scalar kernel's test; NaN counts as touching)
         for b in range(lo, hi):
             dx = x[j, b] - x[i, b]
             dy = y[j, b] - y[i, b]
-            touching |= not dx * dx + dy * dy >= reach * reach
-        if not touching:
+            if not dx * dx + dy * dy >= reach * reach:
+                touching = 1
+        if touching == 0:
             _skip(lo, hi, c, slip, dslip, pair_fx, truncate)
             continue
         for b in range(lo, hi):
             old = slip[c, b]
             touch, overlap, fx, fy, torque_i, torque_j, new, slip_rate, booked, r_dn, r_dt, \
-                r_dc, r_wk, pe, es = law.pair_law(
+                r_dc, r_wk, pe, es = _pair(
                     x[j, b] - x[i, b], y[j, b] - y[i, b], vx[i, b] - vx[j, b],
                     vy[i, b] - vy[j, b], omega[i, b], omega[j, b], old, radius_i, radius_j,
                     hertz[c, b], k_coef[c, b], cn_coef[c, b], ct_coef[c, b], mu[c, b],
-                    coulomb_total, exact_arm, truncate, True)
+                    coulomb_total, exact_arm, truncate)
             # (stores without branches: an opened contact's slip is reset at step
             # start, a -0.0 kept as the scalar kernel keeps it; booked is 0 unless
             # truncating, and adding 0 changes no sum)
             reset = 0.0 if old != 0.0 else old
-            truncated = new if touch else reset
-            slip[c, b] = truncated if truncate else old
+            truncated = new if touch != 0.0 else reset
+            slip[c, b] = truncated if truncate != 0 else old
             ledger[dem.FRICTION_LOSS, b] += booked
             dslip[c, b] = slip_rate
             rate_dn[b] += r_dn
@@ -166,37 +221,62 @@ def _pairs(lo, hi, src, dst, rows, topology, options, truncate, probe):
 @jit(inline="always")
 def _walls(lo, hi, src, dst, rows, topology, options, truncate, probe):
     """Every wall contact's law for lanes lo:hi, added to dst and the probe sums."""
-    x, y, vx, vy, omega, slip, ledger = src[0], src[1], src[2], src[3], src[5], src[7], src[8]
-    dvx, dvy, domega, dslip = dst[2], dst[3], dst[5], dst[7]
-    hertz, k_coef, cn_coef, ct_coef, mu = rows
-    wall_of, wall_particle, radius = topology.wall_of, topology.wall_particle, topology.radius
-    point, normal = topology.wall_point, topology.wall_normal
-    coulomb_total, exact_arm = options
-    rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst = probe[0], probe[1], \
-        probe[2], probe[3], probe[4], probe[5], probe[6]
+    x = src[0]
+    y = src[1]
+    vx = src[2]
+    vy = src[3]
+    omega = src[5]
+    slip = src[7]
+    ledger = src[8]
+    dvx = dst[2]
+    dvy = dst[3]
+    domega = dst[5]
+    dslip = dst[7]
+    hertz = rows[0]
+    k_coef = rows[1]
+    cn_coef = rows[2]
+    ct_coef = rows[3]
+    mu = rows[4]
+    wall_of = topology.wall_of
+    wall_particle = topology.wall_particle
+    radius = topology.radius
+    point = topology.wall_point
+    normal = topology.wall_normal
+    coulomb_total = options[0]
+    exact_arm = options[1]
+    rate_dn = probe[0]
+    rate_dt = probe[1]
+    rate_dc = probe[2]
+    rate_wk = probe[3]
+    elastic = probe[4]
+    spring = probe[5]
+    worst = probe[6]
     for q in range(wall_of.shape[0]):
         i = wall_particle[q]
         w = wall_of[q]
         radius_i = radius[i]
-        point_x, point_y, normal_x, normal_y = point[w, 0], point[w, 1], normal[w, 0], \
-            normal[w, 1]
-        touching = False
+        point_x = point[w, 0]
+        point_y = point[w, 1]
+        normal_x = normal[w, 0]
+        normal_y = normal[w, 1]
+        touching = 0
         for b in range(lo, hi):
             dist = (x[i, b] - point_x) * normal_x + (y[i, b] - point_y) * normal_y
-            touching |= not radius_i - dist <= 0.0
-        if not touching:
+            if not radius_i - dist <= 0.0:
+                touching = 1
+        if touching == 0:
             _skip(lo, hi, q, slip, dslip, dslip, truncate)
             continue
         for b in range(lo, hi):
             old = slip[q, b]
             touch, overlap, fx, fy, torque, _, new, slip_rate, booked, r_dn, r_dt, r_dc, \
-                r_wk, pe, es = law.wall_law(
+                r_wk, pe, es = _wall(
                     x[i, b], y[i, b], vx[i, b], vy[i, b], omega[i, b], old, radius_i, point_x,
                     point_y, normal_x, normal_y, hertz[q, b], k_coef[q, b], cn_coef[q, b],
-                    ct_coef[q, b], mu[q, b], coulomb_total, exact_arm, truncate, True)
+                    ct_coef[q, b], mu[q, b], coulomb_total, exact_arm, truncate)
             reset = 0.0 if old != 0.0 else old
-            truncated = new if touch else reset
-            slip[q, b] = truncated if truncate else old
+            truncated = new if touch != 0.0 else reset
+            slip[q, b] = truncated if truncate != 0 else old
             ledger[dem.FRICTION_LOSS, b] += booked
             dslip[q, b] = slip_rate
             rate_dn[b] += r_dn
@@ -217,8 +297,13 @@ def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncat
     """:func:`dem.evaluate` for lanes lo:hi (sensor sums: :func:`_sensors`)."""
     n = topology.radius.shape[0]
     _clear(lo, hi, dst, src, n)
-    rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst = probe[0], probe[1], \
-        probe[2], probe[3], probe[4], probe[5], probe[6]
+    rate_dn = probe[0]
+    rate_dt = probe[1]
+    rate_dc = probe[2]
+    rate_wk = probe[3]
+    elastic = probe[4]
+    spring = probe[5]
+    worst = probe[6]
     for b in range(lo, hi):
         rate_dn[b] = 0.0
         rate_dt[b] = 0.0
@@ -229,8 +314,12 @@ def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncat
         worst[b] = 0.0
     _pairs(lo, hi, src, dst, pair_rows, topology, options, truncate, probe)
     _walls(lo, hi, src, dst, wall_rows, topology, options, truncate, probe)
-    mass, inertia = topology.mass, topology.inertia
-    dvx, dvy, domega, dledger = dst[2], dst[3], dst[5], dst[8]
+    mass = topology.mass
+    inertia = topology.inertia
+    dvx = dst[2]
+    dvy = dst[3]
+    domega = dst[5]
+    dledger = dst[8]
     for p in range(n):
         for b in range(lo, hi):
             dvx[p, b] /= mass[p]
@@ -246,9 +335,13 @@ def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncat
 @jit(inline="always")
 def _sensors(lo, hi, topology, probe):
     """Sensor sums (dem.evaluate's front/back) from the pairs' x-forces, lanes lo:hi."""
-    pair_i, pair_j, sensor_slot, x0 = topology.pair_i, topology.pair_j, \
-        topology.sensor_slot, topology.x0
-    front, back, pair_fx = probe[7], probe[8], probe[9]
+    pair_i = topology.pair_i
+    pair_j = topology.pair_j
+    sensor_slot = topology.sensor_slot
+    x0 = topology.x0
+    front = probe[7]
+    back = probe[8]
+    pair_fx = probe[9]
     for s in range(front.shape[0]):
         for b in range(lo, hi):
             front[s, b] = 0.0
@@ -274,7 +367,11 @@ def _combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
     half = 0.5 * dt
     sixth = dt / 6.0
     for f in range(9):
-        y, k, y0, total, ys = state[f], k_stage[f], start[f], acc[f], stage[f]
+        y = state[f]
+        k = k_stage[f]
+        y0 = start[f]
+        total = acc[f]
+        ys = stage[f]
         for r in range(y.shape[0]):
             if stage_index == 0:
                 for b in range(lo, hi):
@@ -292,29 +389,33 @@ def _combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
 
 
 @jit(inline="always")
-def _run_chunk(lo, hi, step, state, k_stage, start, acc, stage, pair_rows, wall_rows,
-               topology, options, schedule, reference_x, reference_y, outputs, lane_state,
-               probe):
-    """rk4.integrate for lanes lo:hi; returns (DONE or REBUILD, step reached)."""
+def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, start, acc, stage, pair_rows,
+               wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
+               lane_state, probe):
+    """rk4.integrate for chunk k, lanes lo:hi: sets chunk_status[k] (DONE or REBUILD),
+    returns the step reached (an int: a returned tuple would cost the noalias flag)."""
     while True:
         at_end = step >= schedule.step_end
         if at_end and step < schedule.total_steps:
-            return dem.DONE, step
+            chunk_status[k] = dem.DONE
+            return step
         moved = 0.0 if at_end else lanes.moved_sq(lo, hi, state, reference_x, reference_y,
                                                   lane_state.status)
         if moved > schedule.half_skin_sq:
-            return dem.REBUILD, step
+            chunk_status[k] = dem.REBUILD
+            return step
         for stage_index in range(4):
             source = state if stage_index == 0 else stage
             _evaluate(lo, hi, source, k_stage, pair_rows, wall_rows, topology, options,
-                      stage_index == 0, probe)
+                      1 if stage_index == 0 else 0, probe)
             if stage_index == 0:
                 if step % schedule.sensor_every == 0:
                     _sensors(lo, hi, topology, probe)
                 running = lanes.record(lo, hi, step, state, topology, schedule, probe,
                                        outputs, lane_state)
                 if running == 0 or at_end:
-                    return dem.DONE, step
+                    chunk_status[k] = dem.DONE
+                    return step
             _combine(lo, hi, stage_index, state, k_stage, start, acc, stage, schedule.dt)
         step += 1
 
@@ -336,12 +437,10 @@ def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, start, acc,
     """
     for k in prange(bounds.shape[0] - 1):
         if chunk_status[k] != dem.DONE:
-            status, step = _run_chunk(bounds[k], bounds[k + 1], chunk_step[k], state,
-                                      k_stage, start, acc, stage, pair_rows, wall_rows,
-                                      topology, options, schedule, reference_x, reference_y,
-                                      outputs, lane_state, probe)
-            chunk_status[k] = status
-            chunk_step[k] = step
+            chunk_step[k] = _run_chunk(k, chunk_status, bounds[k], bounds[k + 1], chunk_step[k],
+                                       state, k_stage, start, acc, stage, pair_rows, wall_rows,
+                                       topology, options, schedule, reference_x, reference_y,
+                                       outputs, lane_state, probe)
 
 
 # this kernel compiles in dem's, lanes' and law's: its cache must follow those files

@@ -20,12 +20,23 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
     A lane whose sample shows it unstable gets its status and stopped step
     set, and is neither sampled nor written from then on.
     """
-    status, stopped, deepest = lanes
-    sensor_force, energy_out, initial_energy = outputs.sensor_force, outputs.energy, \
-        outputs.initial_energy
-    vx, vy, omega, ledger = state[2], state[3], state[5], state[8]
-    mass, inertia = topology.mass, topology.inertia
-    front, back, elastic, spring, worst = probe[7], probe[8], probe[4], probe[5], probe[6]
+    status = lanes[0]
+    stopped = lanes[1]
+    deepest = lanes[2]
+    sensor_force = outputs.sensor_force
+    energy_out = outputs.energy
+    initial_energy = outputs.initial_energy
+    vx = state[2]
+    vy = state[3]
+    omega = state[5]
+    ledger = state[8]
+    mass = topology.mass
+    inertia = topology.inertia
+    front = probe[7]
+    back = probe[8]
+    elastic = probe[4]
+    spring = probe[5]
+    worst = probe[6]
     sample = step % schedule.sensor_every == 0
     running = 0
     for b in range(lo, hi):
@@ -70,9 +81,18 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
 
 @jit(inline="always")
 def write_state(b, row, state, outputs):
-    x, y, vx, vy, angle, omega = state[0], state[1], state[2], state[3], state[4], state[5]
-    out_x, out_y, out_vx, out_vy, out_angle, out_omega = outputs.position_x, \
-        outputs.position_y, outputs.velocity_x, outputs.velocity_y, outputs.angle, outputs.omega
+    x = state[0]
+    y = state[1]
+    vx = state[2]
+    vy = state[3]
+    angle = state[4]
+    omega = state[5]
+    out_x = outputs.position_x
+    out_y = outputs.position_y
+    out_vx = outputs.velocity_x
+    out_vy = outputs.velocity_y
+    out_angle = outputs.angle
+    out_omega = outputs.omega
     for p in range(x.shape[0]):
         out_x[row, p, b] = x[p, b]
         out_y[row, p, b] = y[p, b]
@@ -85,7 +105,8 @@ def write_state(b, row, state, outputs):
 @jit(inline="always")
 def moved_sq(lo, hi, state, reference_x, reference_y, status):
     """Largest squared displacement of a running lane's particle since the lists were built."""
-    x, y = state[0], state[1]
+    x = state[0]
+    y = state[1]
     worst = 0.0
     for b in range(lo, hi):
         if status[b] != RUNNING:

@@ -134,11 +134,13 @@ def pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, radius_i, radius_j, hertz
         cn_coef, ct_coef, mu, coulomb_total, truncate, branch_free)
     fx = f_n * nx - f_t * ny
     fy = f_n * ny + f_t * nx
-    if not touch:
-        return (False, 0.0, 0.0, 0.0, 0.0, 0.0, slip, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                0.0)
-    return (True, overlap, fx, fy, arm_i * f_t, arm_j * f_t, slip_out, slip_rate, booked,
-            r_dn, r_dt, r_dc, r_wk, pe, es)
+    # one return of selects (two returns keep LLVM from vectorizing the lane loop)
+    return (touch, overlap if touch else 0.0, fx if touch else 0.0, fy if touch else 0.0,
+            arm_i * f_t if touch else 0.0, arm_j * f_t if touch else 0.0,
+            slip_out if touch else slip, slip_rate if touch else 0.0,
+            booked if touch else 0.0, r_dn if touch else 0.0, r_dt if touch else 0.0,
+            r_dc if touch else 0.0, r_wk if touch else 0.0, pe if touch else 0.0,
+            es if touch else 0.0)
 
 
 @jit(inline="always")
@@ -163,8 +165,8 @@ def wall_law(x, y, vx, vy, omega, slip, radius, point_x, point_y, normal_x, norm
         coulomb_total, truncate, branch_free)
     fx = f_n * nx - f_t * ny
     fy = f_n * ny + f_t * nx
-    if not touch:
-        return (False, 0.0, 0.0, 0.0, 0.0, 0.0, slip, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                0.0)
-    return (True, overlap, fx, fy, arm * f_t, 0.0, slip_out, slip_rate, booked, r_dn, r_dt,
-            r_dc, r_wk, pe, es)
+    return (touch, overlap if touch else 0.0, fx if touch else 0.0, fy if touch else 0.0,
+            arm * f_t if touch else 0.0, 0.0, slip_out if touch else slip,
+            slip_rate if touch else 0.0, booked if touch else 0.0, r_dn if touch else 0.0,
+            r_dt if touch else 0.0, r_dc if touch else 0.0, r_wk if touch else 0.0,
+            pe if touch else 0.0, es if touch else 0.0)
