@@ -294,7 +294,7 @@ def _walls(lo, hi, src, dst, rows, topology, options, truncate, probe):
 
 @jit(inline="always")
 def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncate, probe):
-    """:func:`dem.evaluate` for lanes lo:hi (sensor sums: :func:`_sensors`)."""
+    """:func:`dem.evaluate` for lanes lo:hi (sensor sums: :func:`lanes.sensors`)."""
     n = topology.radius.shape[0]
     _clear(lo, hi, dst, src, n)
     rate_dn = probe[0]
@@ -333,62 +333,6 @@ def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncat
 
 
 @jit(inline="always")
-def _sensors(lo, hi, topology, probe):
-    """Sensor sums (dem.evaluate's front/back) from the pairs' x-forces, lanes lo:hi."""
-    pair_i = topology.pair_i
-    pair_j = topology.pair_j
-    sensor_slot = topology.sensor_slot
-    x0 = topology.x0
-    front = probe[7]
-    back = probe[8]
-    pair_fx = probe[9]
-    for s in range(front.shape[0]):
-        for b in range(lo, hi):
-            front[s, b] = 0.0
-            back[s, b] = 0.0
-    for c in range(pair_i.shape[0]):
-        i = pair_i[c]
-        j = pair_j[c]
-        s = sensor_slot[i]
-        if s >= 0 and x0[j] != x0[i]:
-            side = front if x0[j] > x0[i] else back
-            for b in range(lo, hi):
-                side[s, b] -= pair_fx[c, b]
-        s = sensor_slot[j]
-        if s >= 0 and x0[i] != x0[j]:
-            side = front if x0[i] > x0[j] else back
-            for b in range(lo, hi):
-                side[s, b] += pair_fx[c, b]
-
-
-@jit(inline="always")
-def _combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
-    """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's."""
-    half = 0.5 * dt
-    sixth = dt / 6.0
-    for f in range(9):
-        y = state[f]
-        k = k_stage[f]
-        y0 = start[f]
-        total = acc[f]
-        ys = stage[f]
-        for r in range(y.shape[0]):
-            if stage_index == 0:
-                for b in range(lo, hi):
-                    y0[r, b] = y[r, b]
-                    total[r, b] = k[r, b]
-                    ys[r, b] = y0[r, b] + half * k[r, b]
-            elif stage_index == 3:
-                for b in range(lo, hi):
-                    y[r, b] = y0[r, b] + sixth * (total[r, b] + k[r, b])
-            else:
-                h = half if stage_index == 1 else dt
-                for b in range(lo, hi):
-                    total[r, b] += 2.0 * k[r, b]
-                    ys[r, b] = y0[r, b] + h * k[r, b]
-
-
-@jit(inline="always")
 def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, start, acc, stage, pair_rows,
                wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
                lane_state, probe):
@@ -410,13 +354,13 @@ def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, start, acc, stage,
                       1 if stage_index == 0 else 0, probe)
             if stage_index == 0:
                 if step % schedule.sensor_every == 0:
-                    _sensors(lo, hi, topology, probe)
+                    lanes.sensors(lo, hi, topology, probe)
                 running = lanes.record(lo, hi, step, state, topology, schedule, probe,
                                        outputs, lane_state)
                 if running == 0 or at_end:
                     chunk_status[k] = dem.DONE
                     return step
-            _combine(lo, hi, stage_index, state, k_stage, start, acc, stage, schedule.dt)
+            lanes.combine(lo, hi, stage_index, state, k_stage, start, acc, stage, schedule.dt)
         step += 1
 
 

@@ -1,8 +1,9 @@
 """Per-lane bookkeeping of the ensemble kernel (granchan.kernels.ensemble).
 
 Samples, stability checks and state outputs lane by lane, as
-``dem.record_step`` does them for one run, and the half-skin check over the
-running lanes. Field arrays are (rows, B), the lane index last.
+``dem.record_step`` does them for one run; the sensor sums; the half-skin
+check over the running lanes; RK4's element-wise combination. Field arrays
+are (rows, B), the lane index last.
 """
 
 import math
@@ -116,3 +117,59 @@ def moved_sq(lo, hi, state, reference_x, reference_y, status):
             dy = y[p, b] - reference_y[p, b]
             worst = max(worst, dx * dx + dy * dy)
     return worst
+
+
+@jit(inline="always")
+def sensors(lo, hi, topology, probe):
+    """Sensor sums (dem.evaluate's front/back) from the pairs' x-forces, lanes lo:hi."""
+    pair_i = topology.pair_i
+    pair_j = topology.pair_j
+    sensor_slot = topology.sensor_slot
+    x0 = topology.x0
+    front = probe[7]
+    back = probe[8]
+    pair_fx = probe[9]
+    for s in range(front.shape[0]):
+        for b in range(lo, hi):
+            front[s, b] = 0.0
+            back[s, b] = 0.0
+    for c in range(pair_i.shape[0]):
+        i = pair_i[c]
+        j = pair_j[c]
+        s = sensor_slot[i]
+        if s >= 0 and x0[j] != x0[i]:
+            side = front if x0[j] > x0[i] else back
+            for b in range(lo, hi):
+                side[s, b] -= pair_fx[c, b]
+        s = sensor_slot[j]
+        if s >= 0 and x0[i] != x0[j]:
+            side = front if x0[i] > x0[j] else back
+            for b in range(lo, hi):
+                side[s, b] += pair_fx[c, b]
+
+
+@jit(inline="always")
+def combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
+    """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's."""
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    for f in range(9):
+        y = state[f]
+        k = k_stage[f]
+        y0 = start[f]
+        total = acc[f]
+        ys = stage[f]
+        for r in range(y.shape[0]):
+            if stage_index == 0:
+                for b in range(lo, hi):
+                    y0[r, b] = y[r, b]
+                    total[r, b] = k[r, b]
+                    ys[r, b] = y0[r, b] + half * k[r, b]
+            elif stage_index == 3:
+                for b in range(lo, hi):
+                    y[r, b] = y0[r, b] + sixth * (total[r, b] + k[r, b])
+            else:
+                h = half if stage_index == 1 else dt
+                for b in range(lo, hi):
+                    total[r, b] += 2.0 * k[r, b]
+                    ys[r, b] = y0[r, b] + h * k[r, b]

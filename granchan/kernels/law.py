@@ -21,8 +21,9 @@ capped force does not pass on to the spring; the stage derivatives stay
 continuous across the cap, so RK4 keeps its order while a contact slides.
 
 With ``branch_free`` the law is evaluated without branches on the
-contact's values (selects instead of ``if``), so that the ensemble kernel (:mod:`granchan.kernels.ensemble`)
-can evaluate it for many runs at once in vector registers; each select
+contact's values (selects instead of ``if``), so that the ensemble kernel
+(:mod:`granchan.kernels.ensemble`) can evaluate it for many runs at once in
+vector registers; each select
 gives exactly the value the branch gave, so every kernel computes the same
 bits. :func:`pair_law` and :func:`wall_law` also accept contacts that do not
 touch: their arguments to sqrt and division are replaced by harmless

@@ -2,8 +2,9 @@
 
 The state vector and the force evaluation are those of
 :mod:`granchan.kernels.dem` (``dem.evaluate``, or its threaded twin
-``parallel.evaluate``, picked by the ``threaded`` flag as in the RK4 loop). One step from t_n to t_n+1 = t_n + dt, given the
-accelerations a_n, alpha_n and ledger rates r_n of the evaluation at t_n:
+``parallel.evaluate``, picked by the ``threaded`` flag as in the RK4 loop).
+One step from t_n to t_n+1 = t_n + dt, given the accelerations a_n, alpha_n
+and ledger rates r_n of the evaluation at t_n:
 
 1. kick and drift: v_h = v_n + dt/2 a_n, w_h = w_n + dt/2 alpha_n;
    s_n+1 = s_n + dt v_h, theta_n+1 = theta_n + dt w_h;
