@@ -131,3 +131,7 @@ bench-lammps: $(STAMP) lammps  ## cost per bead per step, granchan vs LAMMPS on 
 .PHONY: plasticity
 # Issue 16: Hertz vs Thornton's elastic-plastic contacts: a section of figures/REPORT.md
 plasticity: $(FIG_DIR)/REPORT.md  ## the plasticity section of figures/REPORT.md (Thornton vs Hertz peaks, Fig 8 exponents)
+
+.PHONY: bench-ensemble
+bench-ensemble: $(STAMP)  ## ensemble runs (simulate_many): ns per bead-step-run for B = 1..128 on 1 and 2 threads, runs/min, bytes/bead
+	$(PY) benchmarks/ensemble.py

@@ -54,10 +54,14 @@ def open_run(path: str | Path, *, states: bool = True):
     return read_run(path, states=states)
 
 
-def simulate_many(configs, overrides: Overrides = None) -> list:
+def simulate_many(configs, overrides: Overrides = None, *, threads: int = 1) -> list:
     """Simulate several configs (paths or Configs), in order; a list of runs.
 
-    A plain loop over :func:`simulate`: the ensemble kernel replaces it where
-    ``granchan.simulate.simulate_many`` exists (see ``granchan/__init__.py``).
+    Configs that share a packing topology advance together in the ensemble
+    kernel (:func:`granchan.ensemble.simulate_many`), each result bit for bit
+    what :func:`simulate` gives for that config; the others run alone.
     """
-    return [simulate(config, overrides) for config in configs]
+    from granchan.ensemble import simulate_many as _many
+    from granchan.model.config import as_config
+
+    return _many([as_config(config, overrides) for config in configs], threads=threads)

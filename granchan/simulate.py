@@ -241,6 +241,19 @@ def simulate(config: Config, packing: Packing | None = None,
         if status != dem.DONE or step >= total_steps:
             break
 
+    return run_result(packing, config, status, step, outputs, worst, rebuilds,
+                      {"integrator": stepper.integrator, "threads": stepper.threads}, recorder)
+
+
+def run_result(packing: Packing, config: Config, status: int, step: int,
+               outputs: dem.Outputs, worst: float, rebuilds: int, extras: dict,
+               recorder=None) -> Run:
+    """The Run of a run that stopped at ``step`` with a dem status (DONE or a
+    reason it went unstable), from its output arrays (``outputs``) and, with
+    output.contacts, its contact recorder."""
+    solver = config.solver
+    dt, sensor_every, output_every = solver.dt, solver.sensor_every, solver.output_every
+    total_steps = int(round(solver.duration / dt))
     result_status, message = "complete", ""
     if status != dem.DONE:
         result_status = "unstable"
@@ -248,7 +261,8 @@ def simulate(config: Config, packing: Packing | None = None,
                    + f" at t = {step * dt:.6g} s (step {step}); try a smaller solver.dt "
                    f"(now {dt:g} s)")
     if status == dem.DONE:
-        kept_samples, kept_states = n_samples, n_states
+        kept_samples = total_steps // sensor_every + 1
+        kept_states = total_steps // output_every + 1
     else:
         # stopped at a sample step, before its sample (the bad one) and its
         # state output: keep the rows of the steps before it
@@ -265,7 +279,7 @@ def simulate(config: Config, packing: Packing | None = None,
                 for k, name in enumerate(dem.ENERGY_TERMS)},
         initial_energy=float(outputs.initial_energy[0]),
         status=result_status, message=message, max_overlap_ratio=float(worst),
-        rebuilds=rebuilds, extras={"integrator": stepper.integrator, "threads": stepper.threads},
+        rebuilds=rebuilds, extras=extras,
         contacts=recorder.frames(dt, kept_states) if recorder is not None else None,
     )
 

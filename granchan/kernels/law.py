@@ -29,8 +29,9 @@ is updated with the slip truncation, at the start of every step: it becomes
 max(history, d); within a step the law reads max(history, d) itself.
 
 With ``branch_free`` the law is evaluated without branches on the
-contact's values (selects instead of ``if``), so that the ensemble kernel (:mod:`granchan.kernels.ensemble`)
-can evaluate it for many runs at once in vector registers; each select
+contact's values (selects instead of ``if``), so that the ensemble kernel
+(:mod:`granchan.kernels.ensemble`) can evaluate it for many runs at once in
+vector registers; each select
 gives exactly the value the branch gave, so every kernel computes the same
 bits. :func:`pair_law` and :func:`wall_law` also accept contacts that do not
 touch: their arguments to sqrt and division are replaced by harmless
@@ -161,11 +162,13 @@ def pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, history, radius_i, radius
                            branch_free)
     fx = f_n * nx - f_t * ny
     fy = f_n * ny + f_t * nx
-    if not touch:
-        return (False, 0.0, 0.0, 0.0, 0.0, 0.0, slip, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                0.0, history, 0.0)
-    return (True, overlap, fx, fy, arm_i * f_t, arm_j * f_t, slip_out, slip_rate, booked,
-            r_dn, r_dt, r_dc, r_wk, pe, es, history_out, r_pl)
+    # one return of selects (two returns keep LLVM from vectorizing the lane loop)
+    return (touch, overlap if touch else 0.0, fx if touch else 0.0, fy if touch else 0.0,
+            arm_i * f_t if touch else 0.0, arm_j * f_t if touch else 0.0,
+            slip_out if touch else slip, slip_rate if touch else 0.0,
+            booked if touch else 0.0, r_dn if touch else 0.0, r_dt if touch else 0.0,
+            r_dc if touch else 0.0, r_wk if touch else 0.0, pe if touch else 0.0,
+            es if touch else 0.0, history_out if touch else history, r_pl if touch else 0.0)
 
 
 @jit(inline="always")
@@ -192,8 +195,9 @@ def wall_law(x, y, vx, vy, omega, slip, history, radius, point_x, point_y, norma
                            plastic_slope, recovery, coulomb_total, truncate, branch_free)
     fx = f_n * nx - f_t * ny
     fy = f_n * ny + f_t * nx
-    if not touch:
-        return (False, 0.0, 0.0, 0.0, 0.0, 0.0, slip, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                0.0, history, 0.0)
-    return (True, overlap, fx, fy, arm * f_t, 0.0, slip_out, slip_rate, booked, r_dn, r_dt,
-            r_dc, r_wk, pe, es, history_out, r_pl)
+    return (touch, overlap if touch else 0.0, fx if touch else 0.0, fy if touch else 0.0,
+            arm * f_t if touch else 0.0, 0.0, slip_out if touch else slip,
+            slip_rate if touch else 0.0, booked if touch else 0.0, r_dn if touch else 0.0,
+            r_dt if touch else 0.0, r_dc if touch else 0.0, r_wk if touch else 0.0,
+            pe if touch else 0.0, es if touch else 0.0, history_out if touch else history,
+            r_pl if touch else 0.0)

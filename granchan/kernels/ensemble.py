@@ -1,0 +1,394 @@
+"""RK4 for B runs at once that share a packing topology, the run index innermost.
+
+Every field block is its own C-contiguous (rows, B) array, the run ("lane")
+index last, so that the inner loop over lanes of the contact law
+(:func:`law.pair_law` / :func:`law.wall_law` with ``branch_free``) is a
+straight-line, unit-stride loop that LLVM vectorizes (packed sqrt, divide,
+FMA, min/max: see tests/test_kernels_ensemble.py). Three things make it vectorize:
+
+- each field block is its own array argument of a ``parallel=True`` kernel:
+  Numba marks such arguments ``noalias`` when it finds no aliases among them,
+  so LLVM needs no overlap checks between blocks;
+- the batch width is a runtime value (a compile-time width gets the loop
+  fully unrolled and then not vectorized);
+- a contact open in some lanes is not skipped there: the law clamps its
+  sqrt/division arguments and selects zeros, so every lane does the same
+  arithmetic (a contact open in every lane of a chunk is skipped, as the
+  scalar kernel skips it).
+
+Each lane does exactly what the scalar :func:`granchan.kernels.rk4.integrate`
+does, in the same order, so its numbers are the scalar run's bit for bit
+(an open contact adds exact zeros; the sums start at +0.0 and so never meet
+-0.0). Lanes are split into chunks ``bounds[k]:bounds[k + 1]``; ``prange``
+runs each chunk's whole time loop on its own thread. A chunk returns
+REBUILD when one of its running lanes has moved half a skin since the
+shared candidate lists were built (the caller then rebuilds them for all);
+a lane that goes unstable stops alone: its status and step are recorded and
+it is no longer sampled, checked or written, while the other lanes go on.
+"""
+
+import math
+import sys
+from collections import namedtuple
+
+import numpy as np
+from numba import prange
+
+from granchan.kernels import _jit, dem, lanes, law
+from granchan.kernels._jit import jit
+
+RUNNING = lanes.RUNNING
+
+# The integrated state of B lanes: x, y, vx, vy, angle, omega (N, B);
+# pair_slip (P, B); wall_slip (Q, B); ledger (4, B) (D_n, D_t, D_c, W_K)
+Fields = namedtuple("Fields", ["x", "y", "vx", "vy", "angle", "omega", "pair_slip",
+                               "wall_slip", "ledger"])
+# One coefficient per contact and lane, each (P, B) or (Q, B) (model.contact rows)
+LawRows = namedtuple("LawRows", ["hertz", "k_coef", "cn_coef", "ct_coef", "mu"])
+# What the lanes share: pair_i, pair_j (P,), wall_of, wall_particle (Q,), radius,
+# mass, inertia (N,), wall_point, wall_normal (W, 2), sensor_slot (N,), x0 (N,)
+Topology = namedtuple("Topology", ["pair_i", "pair_j", "wall_of", "wall_particle", "radius",
+                                   "mass", "inertia", "wall_point", "wall_normal",
+                                   "sensor_slot", "x0"])
+# Per lane: sensor_force (Ts, S, B), energy (Ts, N_ENERGY, B), position_x,
+# position_y, velocity_x, velocity_y, angle, omega (T, N, B), initial_energy (B,)
+LaneOutputs = namedtuple("LaneOutputs", ["sensor_force", "energy", "position_x",
+                                         "position_y", "velocity_x", "velocity_y", "angle",
+                                         "omega", "initial_energy"])
+# Per lane: status (B,) int64 (RUNNING or a dem code), stopped (B,) int64 the
+# step it stopped at, deepest (B,) the largest overlap / R sampled so far
+Lanes = namedtuple("Lanes", ["status", "stopped", "deepest"])
+
+
+@jit(forceinline=True)
+def _pair(dx, dy, rvx, rvy, omega_i, omega_j, slip, radius_i, radius_j, hertz, k_coef, cn_coef,
+          ct_coef, mu, coulomb_total, exact_arm, truncate):
+    """law.pair_law for one lane, branch-free; touch as 1.0/0.0, truncate an int.
+
+    A thin wrapper that LLVM inlines (``forceinline``): called rather than
+    inlined by Numba, it leaves the lane loop free of the tuple and bool
+    copies that would keep Numba from marking the kernel's arrays noalias.
+    """
+    # Hertz only (granchan.simulate.ensemble_supported): no history, d_y = inf
+    r = law.pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, 0.0, radius_i, radius_j, hertz,
+                     k_coef, cn_coef, ct_coef, mu, math.inf, 0.0, 0.0, 0.0, coulomb_total,
+                     exact_arm, truncate != 0, True)
+    return (1.0 if r[0] else 0.0, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10],
+            r[11], r[12], r[13], r[14])
+
+
+@jit(forceinline=True)
+def _wall(x, y, vx, vy, omega, slip, radius, point_x, point_y, normal_x, normal_y, hertz,
+          k_coef, cn_coef, ct_coef, mu, coulomb_total, exact_arm, truncate):
+    """law.wall_law for one lane, as :func:`_pair`."""
+    r = law.wall_law(x, y, vx, vy, omega, slip, 0.0, radius, point_x, point_y, normal_x,
+                     normal_y, hertz, k_coef, cn_coef, ct_coef, mu, math.inf, 0.0, 0.0, 0.0,
+                     coulomb_total, exact_arm, truncate != 0, True)
+    return (1.0 if r[0] else 0.0, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10],
+            r[11], r[12], r[13], r[14])
+
+
+def new_fields(n, n_pairs, n_wall, width):
+    """Zeroed :data:`Fields` for ``width`` lanes."""
+    return Fields(*(np.zeros((n, width)) for _ in range(6)), np.zeros((n_pairs, width)),
+                  np.zeros((n_wall, width)), np.zeros((4, width)))
+
+
+@jit(inline="always")
+def _clear(lo, hi, dst, src, n):
+    """deriv of positions/angles = velocities/spins; force sums to 0."""
+    dx = dst[0]
+    dy = dst[1]
+    dvx = dst[2]
+    dvy = dst[3]
+    dangle = dst[4]
+    domega = dst[5]
+    vx = src[2]
+    vy = src[3]
+    omega = src[5]
+    for p in range(n):
+        for b in range(lo, hi):
+            dx[p, b] = vx[p, b]
+            dy[p, b] = vy[p, b]
+            dvx[p, b] = 0.0
+            dvy[p, b] = 0.0
+            dangle[p, b] = omega[p, b]
+            domega[p, b] = 0.0
+
+
+# Per-lane sums of one evaluation, each (B,): the four ledger rates, PE, E_s,
+# the largest overlap / R; front, back (S, B) sensor sums; pair_fx (P, B) the
+# pairs' x-forces (for the sensors)
+Probe = namedtuple("Probe", ["rate_dn", "rate_dt", "rate_dc", "rate_wk", "elastic", "spring",
+                             "worst", "front", "back", "pair_fx"])
+
+
+def new_probe(n_pairs, n_sensors, width):
+    """Zeroed :data:`Probe` scratch for ``width`` lanes."""
+    return Probe(*(np.zeros(width) for _ in range(7)), np.zeros((n_sensors, width)),
+                 np.zeros((n_sensors, width)), np.zeros((n_pairs, width)))
+
+
+@jit(inline="always")
+def _skip(lo, hi, c, slip, dslip, force_x, truncate):
+    """Contact c is open in every lane: what the law gives an open contact, without it."""
+    for b in range(lo, hi):
+        old = slip[c, b]
+        reset = 0.0 if old != 0.0 else old
+        slip[c, b] = reset if truncate != 0 else old
+        dslip[c, b] = 0.0
+        force_x[c, b] = 0.0
+
+
+@jit(inline="always")
+def _pairs(lo, hi, src, dst, rows, topology, options, truncate, probe):
+    """Every pair contact's law for lanes lo:hi, added to dst and the probe sums."""
+    x = src[0]
+    y = src[1]
+    vx = src[2]
+    vy = src[3]
+    omega = src[5]
+    slip = src[6]
+    ledger = src[8]
+    dvx = dst[2]
+    dvy = dst[3]
+    domega = dst[5]
+    dslip = dst[6]
+    hertz = rows[0]
+    k_coef = rows[1]
+    cn_coef = rows[2]
+    ct_coef = rows[3]
+    mu = rows[4]
+    pair_i = topology.pair_i
+    pair_j = topology.pair_j
+    radius = topology.radius
+    coulomb_total = options[0]
+    exact_arm = options[1]
+    rate_dn = probe[0]
+    rate_dt = probe[1]
+    rate_dc = probe[2]
+    rate_wk = probe[3]
+    elastic = probe[4]
+    spring = probe[5]
+    worst = probe[6]
+    pair_fx = probe[9]
+    for c in range(pair_i.shape[0]):
+        i = pair_i[c]
+        j = pair_j[c]
+        radius_i = radius[i]
+        radius_j = radius[j]
+        smaller = min(radius_i, radius_j)
+        reach = radius_i + radius_j
+        touching = 0  # in any lane (the scalar kernel's test; NaN counts as touching)
+        for b in range(lo, hi):
+            dx = x[j, b] - x[i, b]
+            dy = y[j, b] - y[i, b]
+            if not dx * dx + dy * dy >= reach * reach:
+                touching = 1
+        if touching == 0:
+            _skip(lo, hi, c, slip, dslip, pair_fx, truncate)
+            continue
+        for b in range(lo, hi):
+            old = slip[c, b]
+            touch, overlap, fx, fy, torque_i, torque_j, new, slip_rate, booked, r_dn, r_dt, \
+                r_dc, r_wk, pe, es = _pair(
+                    x[j, b] - x[i, b], y[j, b] - y[i, b], vx[i, b] - vx[j, b],
+                    vy[i, b] - vy[j, b], omega[i, b], omega[j, b], old, radius_i, radius_j,
+                    hertz[c, b], k_coef[c, b], cn_coef[c, b], ct_coef[c, b], mu[c, b],
+                    coulomb_total, exact_arm, truncate)
+            # (stores without branches: an opened contact's slip is reset at step
+            # start, a -0.0 kept as the scalar kernel keeps it; booked is 0 unless
+            # truncating, and adding 0 changes no sum)
+            reset = 0.0 if old != 0.0 else old
+            truncated = new if touch != 0.0 else reset
+            slip[c, b] = truncated if truncate != 0 else old
+            ledger[dem.FRICTION_LOSS, b] += booked
+            dslip[c, b] = slip_rate
+            rate_dn[b] += r_dn
+            rate_dt[b] += r_dt
+            rate_dc[b] += r_dc
+            rate_wk[b] += r_wk
+            elastic[b] += pe
+            spring[b] += es
+            dvx[i, b] -= fx
+            dvy[i, b] -= fy
+            dvx[j, b] += fx
+            dvy[j, b] += fy
+            domega[i, b] -= torque_i
+            domega[j, b] -= torque_j
+            ratio = overlap / smaller
+            worst[b] = ratio if ratio > worst[b] else worst[b]
+            pair_fx[c, b] = fx
+
+
+@jit(inline="always")
+def _walls(lo, hi, src, dst, rows, topology, options, truncate, probe):
+    """Every wall contact's law for lanes lo:hi, added to dst and the probe sums."""
+    x = src[0]
+    y = src[1]
+    vx = src[2]
+    vy = src[3]
+    omega = src[5]
+    slip = src[7]
+    ledger = src[8]
+    dvx = dst[2]
+    dvy = dst[3]
+    domega = dst[5]
+    dslip = dst[7]
+    hertz = rows[0]
+    k_coef = rows[1]
+    cn_coef = rows[2]
+    ct_coef = rows[3]
+    mu = rows[4]
+    wall_of = topology.wall_of
+    wall_particle = topology.wall_particle
+    radius = topology.radius
+    point = topology.wall_point
+    normal = topology.wall_normal
+    coulomb_total = options[0]
+    exact_arm = options[1]
+    rate_dn = probe[0]
+    rate_dt = probe[1]
+    rate_dc = probe[2]
+    rate_wk = probe[3]
+    elastic = probe[4]
+    spring = probe[5]
+    worst = probe[6]
+    for q in range(wall_of.shape[0]):
+        i = wall_particle[q]
+        w = wall_of[q]
+        radius_i = radius[i]
+        point_x = point[w, 0]
+        point_y = point[w, 1]
+        normal_x = normal[w, 0]
+        normal_y = normal[w, 1]
+        touching = 0
+        for b in range(lo, hi):
+            dist = (x[i, b] - point_x) * normal_x + (y[i, b] - point_y) * normal_y
+            if not radius_i - dist <= 0.0:
+                touching = 1
+        if touching == 0:
+            _skip(lo, hi, q, slip, dslip, dslip, truncate)
+            continue
+        for b in range(lo, hi):
+            old = slip[q, b]
+            touch, overlap, fx, fy, torque, _, new, slip_rate, booked, r_dn, r_dt, r_dc, \
+                r_wk, pe, es = _wall(
+                    x[i, b], y[i, b], vx[i, b], vy[i, b], omega[i, b], old, radius_i, point_x,
+                    point_y, normal_x, normal_y, hertz[q, b], k_coef[q, b], cn_coef[q, b],
+                    ct_coef[q, b], mu[q, b], coulomb_total, exact_arm, truncate)
+            reset = 0.0 if old != 0.0 else old
+            truncated = new if touch != 0.0 else reset
+            slip[q, b] = truncated if truncate != 0 else old
+            ledger[dem.FRICTION_LOSS, b] += booked
+            dslip[q, b] = slip_rate
+            rate_dn[b] += r_dn
+            rate_dt[b] += r_dt
+            rate_dc[b] += r_dc
+            rate_wk[b] += r_wk
+            elastic[b] += pe
+            spring[b] += es
+            dvx[i, b] -= fx
+            dvy[i, b] -= fy
+            domega[i, b] -= torque
+            ratio = overlap / radius_i
+            worst[b] = ratio if ratio > worst[b] else worst[b]
+
+
+@jit(inline="always")
+def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncate, probe):
+    """:func:`dem.evaluate` for lanes lo:hi (sensor sums: :func:`lanes.sensors`)."""
+    n = topology.radius.shape[0]
+    _clear(lo, hi, dst, src, n)
+    rate_dn = probe[0]
+    rate_dt = probe[1]
+    rate_dc = probe[2]
+    rate_wk = probe[3]
+    elastic = probe[4]
+    spring = probe[5]
+    worst = probe[6]
+    for b in range(lo, hi):
+        rate_dn[b] = 0.0
+        rate_dt[b] = 0.0
+        rate_dc[b] = 0.0
+        rate_wk[b] = 0.0
+        elastic[b] = 0.0
+        spring[b] = 0.0
+        worst[b] = 0.0
+    _pairs(lo, hi, src, dst, pair_rows, topology, options, truncate, probe)
+    _walls(lo, hi, src, dst, wall_rows, topology, options, truncate, probe)
+    mass = topology.mass
+    inertia = topology.inertia
+    dvx = dst[2]
+    dvy = dst[3]
+    domega = dst[5]
+    dledger = dst[8]
+    for p in range(n):
+        for b in range(lo, hi):
+            dvx[p, b] /= mass[p]
+            dvy[p, b] /= mass[p]
+            domega[p, b] /= inertia[p]
+    for b in range(lo, hi):
+        dledger[0, b] = rate_dn[b]
+        dledger[1, b] = rate_dt[b]
+        dledger[2, b] = rate_dc[b]
+        dledger[3, b] = rate_wk[b]
+
+
+@jit(inline="always")
+def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, start, acc, stage, pair_rows,
+               wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
+               lane_state, probe):
+    """rk4.integrate for chunk k, lanes lo:hi: sets chunk_status[k] (DONE or REBUILD),
+    returns the step reached (an int: a returned tuple would cost the noalias flag)."""
+    while True:
+        at_end = step >= schedule.step_end
+        if at_end and step < schedule.total_steps:
+            chunk_status[k] = dem.DONE
+            return step
+        moved = 0.0 if at_end else lanes.moved_sq(lo, hi, state, reference_x, reference_y,
+                                                  lane_state.status)
+        if moved > schedule.half_skin_sq:
+            chunk_status[k] = dem.REBUILD
+            return step
+        for stage_index in range(4):
+            source = state if stage_index == 0 else stage
+            _evaluate(lo, hi, source, k_stage, pair_rows, wall_rows, topology, options,
+                      1 if stage_index == 0 else 0, probe)
+            if stage_index == 0:
+                if step % schedule.sensor_every == 0:
+                    lanes.sensors(lo, hi, topology, probe)
+                running = lanes.record(lo, hi, step, state, topology, schedule, probe,
+                                       outputs, lane_state)
+                if running == 0 or at_end:
+                    chunk_status[k] = dem.DONE
+                    return step
+            lanes.combine(lo, hi, stage_index, state, k_stage, start, acc, stage, schedule.dt)
+        step += 1
+
+
+@jit(parallel=True)
+def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, start, acc, stage,
+                   pair_rows, wall_rows, topology, options, schedule, reference_x,
+                   reference_y, outputs, lane_state, probe):
+    """Advance every chunk of lanes (bounds[k]:bounds[k + 1]) by RK4 from chunk_step[k].
+
+    state, k_stage, start, acc, stage: :data:`Fields` (the last four scratch);
+    pair_rows, wall_rows: :data:`LawRows`; topology: :data:`Topology`;
+    options: dem.LawOptions; schedule: dem.Schedule (its step_end for all
+    chunks); reference_x, reference_y (N, B): positions when the lists were
+    built; outputs: :data:`LaneOutputs`; lane_state: :data:`Lanes`; probe: scratch
+    (:func:`new_probe`). Runs the chunks whose chunk_status is not DONE
+    (a finished chunk is DONE); sets chunk_status[k] (DONE or REBUILD) and
+    chunk_step[k] (the step reached).
+    """
+    for k in prange(bounds.shape[0] - 1):
+        if chunk_status[k] != dem.DONE:
+            chunk_step[k] = _run_chunk(k, chunk_status, bounds[k], bounds[k + 1], chunk_step[k],
+                                       state, k_stage, start, acc, stage, pair_rows, wall_rows,
+                                       topology, options, schedule, reference_x, reference_y,
+                                       outputs, lane_state, probe)
+
+
+# this kernel compiles in dem's, lanes' and law's: its cache must follow those files
+_jit.stamp_with_sources(globals(), dem, lanes, law, _jit, sys.modules[__name__])

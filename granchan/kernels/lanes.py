@@ -1,0 +1,175 @@
+"""Per-lane bookkeeping of the ensemble kernel (granchan.kernels.ensemble).
+
+Samples, stability checks and state outputs lane by lane, as
+``dem.record_step`` does them for one run; the sensor sums; the half-skin
+check over the running lanes; RK4's element-wise combination. Field arrays
+are (rows, B), the lane index last.
+"""
+
+import math
+
+from granchan.kernels import dem
+from granchan.kernels._jit import jit
+
+RUNNING = -1  # a lane's status while it runs; else a dem status code
+
+
+@jit(inline="always")
+def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
+    """dem.record_step for each running lane of lo:hi; returns how many still run.
+
+    A lane whose sample shows it unstable gets its status and stopped step
+    set, and is neither sampled nor written from then on.
+    """
+    status = lanes[0]
+    stopped = lanes[1]
+    deepest = lanes[2]
+    sensor_force = outputs.sensor_force
+    energy_out = outputs.energy
+    initial_energy = outputs.initial_energy
+    vx = state[2]
+    vy = state[3]
+    omega = state[5]
+    ledger = state[8]
+    mass = topology.mass
+    inertia = topology.inertia
+    front = probe[7]
+    back = probe[8]
+    elastic = probe[4]
+    spring = probe[5]
+    worst = probe[6]
+    sample = step % schedule.sensor_every == 0
+    running = 0
+    for b in range(lo, hi):
+        if status[b] != RUNNING:
+            continue
+        if sample:
+            deepest[b] = max(deepest[b], worst[b])
+            row = step // schedule.sensor_every
+            for s in range(front.shape[0]):
+                sensor_force[row, s, b] = 0.5 * (abs(front[s, b]) + abs(back[s, b]))
+            kinetic = 0.0
+            rotation = 0.0
+            for p in range(mass.shape[0]):
+                kinetic += 0.5 * mass[p] * (vx[p, b] * vx[p, b] + vy[p, b] * vy[p, b])
+                rotation += 0.5 * inertia[p] * omega[p, b] * omega[p, b]
+            energy_out[row, 0, b] = kinetic
+            energy_out[row, 1, b] = rotation
+            energy_out[row, 2, b] = elastic[b]
+            energy_out[row, 3, b] = spring[b]
+            for k in range(4):
+                energy_out[row, 4 + k, b] = ledger[k, b]
+            total = dem.ledger_total(energy_out[row, :, b])
+            if step == 0:
+                initial_energy[b] = total
+            code = dem.DONE
+            if not math.isfinite(total):
+                code = dem.NOT_FINITE
+            elif worst[b] > schedule.overlap_limit:
+                code = dem.OVERLAP
+            elif initial_energy[b] > 0.0 and abs(total - initial_energy[b]) \
+                    > schedule.ledger_tolerance * initial_energy[b]:
+                code = dem.LEDGER
+            if code != dem.DONE:
+                status[b] = code
+                stopped[b] = step
+                continue
+        if step % schedule.output_every == 0:
+            write_state(b, step // schedule.output_every, state, outputs)
+        running += 1
+    return running
+
+
+@jit(inline="always")
+def write_state(b, row, state, outputs):
+    x = state[0]
+    y = state[1]
+    vx = state[2]
+    vy = state[3]
+    angle = state[4]
+    omega = state[5]
+    out_x = outputs.position_x
+    out_y = outputs.position_y
+    out_vx = outputs.velocity_x
+    out_vy = outputs.velocity_y
+    out_angle = outputs.angle
+    out_omega = outputs.omega
+    for p in range(x.shape[0]):
+        out_x[row, p, b] = x[p, b]
+        out_y[row, p, b] = y[p, b]
+        out_vx[row, p, b] = vx[p, b]
+        out_vy[row, p, b] = vy[p, b]
+        out_angle[row, p, b] = angle[p, b]
+        out_omega[row, p, b] = omega[p, b]
+
+
+@jit(inline="always")
+def moved_sq(lo, hi, state, reference_x, reference_y, status):
+    """Largest squared displacement of a running lane's particle since the lists were built."""
+    x = state[0]
+    y = state[1]
+    worst = 0.0
+    for b in range(lo, hi):
+        if status[b] != RUNNING:
+            continue
+        for p in range(x.shape[0]):
+            dx = x[p, b] - reference_x[p, b]
+            dy = y[p, b] - reference_y[p, b]
+            worst = max(worst, dx * dx + dy * dy)
+    return worst
+
+
+@jit(inline="always")
+def sensors(lo, hi, topology, probe):
+    """Sensor sums (dem.evaluate's front/back) from the pairs' x-forces, lanes lo:hi."""
+    pair_i = topology.pair_i
+    pair_j = topology.pair_j
+    sensor_slot = topology.sensor_slot
+    x0 = topology.x0
+    front = probe[7]
+    back = probe[8]
+    pair_fx = probe[9]
+    for s in range(front.shape[0]):
+        for b in range(lo, hi):
+            front[s, b] = 0.0
+            back[s, b] = 0.0
+    for c in range(pair_i.shape[0]):
+        i = pair_i[c]
+        j = pair_j[c]
+        s = sensor_slot[i]
+        if s >= 0 and x0[j] != x0[i]:
+            side = front if x0[j] > x0[i] else back
+            for b in range(lo, hi):
+                side[s, b] -= pair_fx[c, b]
+        s = sensor_slot[j]
+        if s >= 0 and x0[i] != x0[j]:
+            side = front if x0[i] > x0[j] else back
+            for b in range(lo, hi):
+                side[s, b] += pair_fx[c, b]
+
+
+@jit(inline="always")
+def combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
+    """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's."""
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    for f in range(9):
+        y = state[f]
+        k = k_stage[f]
+        y0 = start[f]
+        total = acc[f]
+        ys = stage[f]
+        for r in range(y.shape[0]):
+            if stage_index == 0:
+                for b in range(lo, hi):
+                    y0[r, b] = y[r, b]
+                    total[r, b] = k[r, b]
+                    ys[r, b] = y0[r, b] + half * k[r, b]
+            elif stage_index == 3:
+                for b in range(lo, hi):
+                    y[r, b] = y0[r, b] + sixth * (total[r, b] + k[r, b])
+            else:
+                h = half if stage_index == 1 else dt
+                for b in range(lo, hi):
+                    total[r, b] += 2.0 * k[r, b]
+                    ys[r, b] = y0[r, b] + h * k[r, b]
