@@ -22,10 +22,13 @@ import time
 from pathlib import Path
 
 from granchan.model.config import load_config
-from granchan.fitting.fit import FitProblem, fit, parse_parameter
+from granchan.fitting.fit import fit
+from granchan.fitting.parameters import parse_parameter
+from granchan.fitting.problem import FitProblem
+from granchan.io.atomic import write_text
 from granchan.io.measured import read_measured
 from granchan.simulate import simulate
-from granchan.fitting.synth import synthesize, write_text_atomic
+from granchan.fitting.synth import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAIN = ("[geometry]\nkind = \"chain\"\nbeads = 36\n[contact]\ntangential = false\n"
@@ -60,7 +63,7 @@ def main():
         start = time.perf_counter()
         result = simulate(config)  # warm-up, and the synthetic data's run
         one = time.perf_counter() - start
-        path = write_text_atomic(folder / f"{config.name}.csv",
+        path = write_text(folder / f"{config.name}.csv",
                                  synthesize(config, seed=1, result=result))
         problem = FitProblem(config, read_measured(path))
         fitted = fit(problem, [parse_parameter(param, config)], workers=args.workers)

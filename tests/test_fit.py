@@ -14,8 +14,10 @@ from scipy.optimize import curve_fit
 
 from granchan.model.config import load_config
 from granchan.errors import ConfigError, InputError
-from granchan.fitting.fit import (FitProblem, Parameter, SimulationPool, covariance, fit, parse_parameter,
-                          parse_profile, profile_scan, write_fitted_config)
+from granchan.fitting.fit import covariance, fit, profile_scan, write_fitted_config
+from granchan.fitting.parameters import Parameter, parse_parameter, parse_profile
+from granchan.fitting.pool import SimulationPool
+from granchan.fitting.problem import FitProblem
 from granchan.io.measured import read_measured
 from granchan.fitting.objective import PeakTarget
 from granchan.simulate import simulate

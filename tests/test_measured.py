@@ -153,3 +153,83 @@ def test_first_peak_shifts_move_each_trials_first_sensor_onto_the_reference(writ
     no_times = read_measured(write("sensor,trial,peak_force_N\n1,1,3\n", "b.csv"))
     with pytest.raises(InputError, match="--align first-peak needs peak times"):
         first_peak_shifts(no_times, reference)
+
+
+def test_huge_sensor_numbers_and_extra_fields_are_refused(write):
+    with pytest.raises(InputError, match=r":3: column 1 \(sensor\): expected a sensor position "
+                                         r"number 1, 2, \.\.\. below 1e\+09, got 1{22}"):
+        read_measured(write("sensor,trial,peak_force_N\n1,1,3\n" + "1" * 22 + ",1,4\n"))
+    with pytest.raises(InputError, match=r":3: column 2 \(trial\): .* below 1e\+09"):
+        read_measured(write("sensor,trial,peak_force_N\n1,1,3\n2,-" + "9" * 22 + ",4\n"))
+    with pytest.raises(InputError, match=r":3: 4 comma-separated fields; expected 3 as in the "
+                                         r"header \(line 1\)"):
+        read_measured(write("sensor,trial,peak_force_N\n1,1,3\n2,1,4,5\n"))
+
+
+def test_pretrigger_samples_set_the_baseline(write):
+    times = np.arange(-10, 110) * 1e-6  # a parabolic pulse from 5 us to 105 us
+    force = np.maximum(250.0 - 1e11 * (times - 55e-6) ** 2, 0.0) + 7.5  # offset 7.5 N
+    rows = [f"1,1,{t:.17g},{f:.17g}" for t, f in zip(times, force)]
+    data = read_measured(write("sensor,trial,time_s,force_N\n" + "\n".join(rows)))
+    assert data.peak_force[0] == pytest.approx(250.0, rel=1e-9)
+    assert data.traces[0][1][0] == pytest.approx(0.0, abs=1e-9)
+
+
+CORRUPTIONS = "0123456789,,,--..eE \"'\n#x\x00\u00e9\t;"
+
+
+def corrupt(text, rng):
+    """1-3 random edits: delete, insert or replace a character, a long number,
+    a duplicated, dropped or swapped line, a truncation."""
+    for _ in range(rng.integers(1, 4)):
+        kind = rng.integers(0, 7)
+        k = int(rng.integers(0, max(len(text), 1)))
+        lines = text.split("\n")
+        j, m = (int(x) for x in rng.integers(0, len(lines), 2))
+        if kind == 0:
+            text = text[:k] + text[k + 1:]
+        elif kind == 1:
+            text = text[:k] + CORRUPTIONS[rng.integers(len(CORRUPTIONS))] + text[k:]
+        elif kind == 2:
+            text = text[:k] + CORRUPTIONS[rng.integers(len(CORRUPTIONS))] + text[k + 1:]
+        elif kind == 3:
+            text = text[:k] + "9" * int(rng.integers(10, 40)) + text[k:]
+        elif kind == 4:
+            lines.insert(j, lines[m])
+            text = "\n".join(lines)
+        elif kind == 5:
+            lines[j], lines[m] = lines[m], lines[j]
+            text = "\n".join(lines)
+        else:
+            text = text[:k]
+    return text
+
+
+@pytest.mark.parametrize("source", ["examples", "waveform"])
+def test_random_corruptions_are_read_or_refused_cleanly(tmp_path, source):
+    """Every corrupted file is either a valid read or one InputError naming the file,
+    never another exception (OverflowError, IndexError, csv.Error, ...)."""
+    from pathlib import Path
+
+    if source == "examples":
+        text = (Path(__file__).parents[1] / "examples" / "measured-chain.csv").read_text()
+    else:
+        times = np.arange(-5, 30) * 1e-6
+        text = "sensor,trial,time_s,force_N\n" + "\n".join(
+            parabola_rows(1, 1, 10e-6, 250.0, times) + parabola_rows(2, 1, 14e-6, 240.0, times))
+    rng = np.random.default_rng(13)
+    path = tmp_path / "fuzz.csv"
+    outcomes = {"read": 0, "refused": 0}
+    for _ in range(300):
+        path.write_text(corrupt(text, rng), encoding="utf-8")
+        try:
+            data = read_measured(path)
+        except InputError as exc:
+            message = str(exc)
+            assert message.startswith(str(path)) and "\n" not in message, message
+            outcomes["refused"] += 1
+        else:
+            assert len(data.sensor) == len(data.peak_force) > 0
+            assert np.all(np.isfinite(data.peak_force)) and np.all(data.sensor >= 1)
+            outcomes["read"] += 1
+    assert outcomes["read"] > 20 and outcomes["refused"] > 20  # both paths were exercised

@@ -1,30 +1,33 @@
 """``granchan fit`` and ``granchan synth``: model constants from measured sensor data.
 
-Thin commands over :mod:`granchan.fitting.fit`, :mod:`granchan.io.measured` and
-:mod:`granchan.fitting.synth`; :func:`plot_fit` draws measured against fitted peaks
-(and waveforms, and the profile) with matplotlib's Agg canvas, no pyplot.
+Thin commands over :mod:`granchan.fitting` (fit, posterior, report, synth),
+:mod:`granchan.io.measured` and :mod:`granchan.figures.fit`.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
-import numpy as np
 import typer
 from rich.table import Table
 
+from granchan.analysis.sensors import parse_sensors
 from granchan.cli._app import app, console, friendly, out
-from granchan.model.config import load_config, parse_time
 from granchan.errors import ConfigError
-from granchan.fitting.fit import (FitProblem, FitResult, Profile, SimulationPool, fit, parse_parameter,
-                          parse_profile, profile_scan, write_fitted_config)
-from granchan.io.measured import parse_calibration, read_measured
-from granchan.fitting.objective import DEFAULT_WINDOW, PeakTarget, WaveformTarget
+from granchan.figures.fit import corner_path, figure_format, plot_corner, plot_fit
+from granchan.fitting.fit import FitResult, Profile, fit, profile_scan, write_fitted_config
+from granchan.fitting.gains import Calibration
+from granchan.fitting.objective import DEFAULT_WINDOW
+from granchan.fitting.parameters import parse_parameter, parse_profile
+from granchan.fitting.posterior import DEFAULT_STEPS, sample_posterior, write_samples
+from granchan.fitting.problem import FitProblem
+from granchan.fitting.report import fit_report, fit_warnings
 from granchan.fitting.synth import DEFAULT_EVERY, DEFAULT_JITTER, synthesize
-from granchan.io.atomic import atomic_path, write_text
+from granchan.io.atomic import write_text
+from granchan.io.measured import parse_calibration, read_measured
+from granchan.model.config import load_config, parse_time
 
 ALIGN = ("none", "first-peak")
 
@@ -47,9 +50,23 @@ def fit_cli(
                               "(each trial's first sensor peak at the simulation's)."),
     calibration: str = typer.Option(None, "--calibration", help="N/V for voltage_V data: one "
                                     "factor, or 1=2.5,4=2.4 per sensor."),
+    gain_error: float = typer.Option(0.0, "--gain-error", help="Sensors' calibration "
+                                     "uncertainty (relative, e.g. 0.03): per-sensor gains as "
+                                     "nuisance parameters with that Gaussian prior."),
+    free_gain: bool = typer.Option(False, "--free-gain", help="One unknown overall gain: only "
+                                   "the attenuation from sensor to sensor informs the fit."),
+    sensors: str = typer.Option(None, "--sensors", help="Fit these sensor positions only, "
+                                "e.g. 1-10 or 1,3,5."),
     set_: list[str] = typer.Option([], "--set", help="Override a config key: section.key=value."),
     profile: str = typer.Option(None, "--profile", help="Chi-square scan section.key:lo:hi:n "
                                 "(through the optimum when fitting)."),
+    posterior: bool = typer.Option(False, "--posterior", help="Also sample the Bayesian "
+                                   "posterior (emcee; flat priors on the bounds)."),
+    steps: int = typer.Option(DEFAULT_STEPS, "--steps", min=4, help="Posterior: steps per "
+                              "walker (the first quarter is burn-in)."),
+    walkers: int = typer.Option(None, "--walkers", min=2, help="Posterior: walkers (default "
+                                "max(8, 4 x parameters))."),
+    samples: Path = typer.Option(None, "--samples", help="Posterior: write the chain (CSV)."),
     workers: int = typer.Option(None, "--workers", min=1, help="Processes for the simulations "
                                 "(default: the CPU count)."),
     scheduler: str = typer.Option(None, "--scheduler", help="Run the simulations on this Dask "
@@ -57,7 +74,8 @@ def fit_cli(
     max_simulations: int = typer.Option(200, "--max-simulations", min=2,
                                         help="Stop the fit after about this many simulations."),
     output: Path = typer.Option(None, "-o", "--output", help="Write the fitted config (TOML)."),
-    plot: Path = typer.Option(None, "--plot", help="Write a figure (PNG, PDF, SVG)."),
+    plot: Path = typer.Option(None, "--plot", help="Write a figure (PNG, PDF, SVG); with "
+                              "--posterior also a corner plot NAME-corner.EXT."),
     as_json: bool = typer.Option(False, "--json", help="Print the results as JSON."),
 ):
     """Fit config constants to MEASURED sensor data; report values with uncertainties."""
@@ -69,39 +87,91 @@ def fit_cli(
     if not parameters and scan is None:
         raise ConfigError("fit: nothing to do; give --param KEY[=initial][:lo:hi] "
                           "and/or --profile KEY:lo:hi:n")
-    if not parameters and output is not None:
-        raise ConfigError("--output: nothing fitted to write; give --param")
+    for given, option, verb in ((output, "--output", "write"), (posterior, "--posterior",
+                                "sample"), (samples, "--samples", "write")):
+        if given and not parameters:
+            raise ConfigError(f"{option}: nothing fitted to {verb}; give --param")
+    if samples is not None and not posterior:
+        raise ConfigError("--samples: saves the posterior's chain; give --posterior")
     if plot is not None:
         figure_format(plot)  # a bad extension fails now, not after the fit
+    chosen = parse_sensors(sensors) if sensors is not None else None
     data = read_measured(measured, parse_calibration(calibration))
     problem = FitProblem(cfg, data, target, window=parse_time(window, "--window"),
-                         align=align == "first-peak", spread=spread)
+                         align=align == "first-peak", spread=spread,
+                         calibration=Calibration(gain_error, free_gain), sensors=chosen)
+    result, chain = None, None
     if parameters:
         result = fit(problem, parameters, workers=workers, max_simulations=max_simulations,
                      profile=scan, scheduler=scheduler)
         prof, simulations, wall = result.profile, result.simulations, result.wall_time
-        if output is not None:
-            write_fitted_config(output, result)
+        if posterior:
+            chain = sample_posterior(problem, result, steps=steps, walkers=walkers,
+                                     workers=workers, scheduler=scheduler)
+            simulations, wall = simulations + chain.simulations, wall + chain.wall_time
     else:
-        result = None
         prof, simulations, wall = profile_scan(problem, *scan, workers=workers,
                                                scheduler=scheduler)
-    if plot is not None:
-        plot_fit(plot, problem, result, prof)
+    warnings = fit_warnings(problem, result) + (chain.warnings() if chain else [])
+    written = _write_outputs(problem, result, prof, chain, output, plot, samples)
+    for warning in warnings:
+        console.print(f"granchan: warning: {warning}", highlight=False, soft_wrap=True)
     if as_json:
-        report = fit_report(problem, result, prof, simulations, wall)
+        report = fit_report(problem, result, prof, simulations, wall, warnings)
+        if chain is not None:
+            _add_posterior(report, chain)
         report.update(measured=str(measured), config=str(config),
                       output=str(output) if output else None, plot=str(plot) if plot else None)
-        typer.echo(json.dumps(_finite(report), indent=2))
+        typer.echo(json.dumps(report, indent=2))
         return
     if result is not None:
         _print_fit(result, problem)
+    if chain is not None:
+        _print_posterior(chain)
     if prof is not None:
         _print_profile(prof)
     out.print(f"{simulations} simulations, {wall:.2f} s wall")
-    for path, what in ((output, "fitted config"), (plot, "figure")):
-        if path is not None:
-            out.print(f"wrote {what} {path}")
+    for path, what in written:
+        out.print(f"wrote {what} {path}")
+
+
+def _write_outputs(problem, result, prof, chain, output, plot, samples) -> list:
+    """Write the requested files; returns (path, what) for each."""
+    written = []
+    if output is not None:
+        write_fitted_config(output, result)
+        written.append((output, "fitted config"))
+    if plot is not None:
+        plot_fit(plot, problem, result, prof)
+        written.append((plot, "figure"))
+        if chain is not None:
+            written.append((plot_corner(corner_path(plot), chain, result), "corner plot"))
+    if samples is not None:
+        write_samples(samples, chain)
+        written.append((samples, "posterior chain"))
+    return written
+
+
+def _add_posterior(report: dict, chain) -> None:
+    for entry, summary in zip(report["parameters"], chain.summary()):
+        entry["posterior"] = summary
+    report["posterior"] = {"walkers": chain.chain.shape[1], "steps": chain.chain.shape[0],
+                           "burn_in": chain.discard, "acceptance_fraction": chain.acceptance,
+                           "autocorrelation_time": chain.autocorrelation.tolist(),
+                           "simulations": chain.simulations, "wall_time_s": chain.wall_time}
+
+
+def _print_posterior(chain) -> None:
+    table = Table(title=f"posterior ({chain.chain.shape[1]} walkers x {chain.chain.shape[0]} "
+                        f"steps, acceptance {chain.acceptance:.2f})")
+    for column in ("parameter", "median", "68% credible", "95% credible", "autocorr. [steps]"):
+        table.add_column(column, justify="left" if column == "parameter" else "right")
+    for key, summary, tau in zip(chain.keys, chain.summary(), chain.autocorrelation):
+        lo, hi = summary["credible_68"]
+        lo2, hi2 = summary["credible_95"]
+        table.add_row(key, f"{summary['median']:.6g}", f"{lo:.4g} .. {hi:.4g}",
+                      f"{lo2:.4g} .. {hi2:.4g}", f"{tau:.3g}")
+    out.print(table)
 
 
 @app.command("synth")
@@ -111,6 +181,12 @@ def synth_cli(
     output: Path = typer.Option(..., "-o", "--output", help="CSV file to write."),
     noise: float = typer.Option(0.03, "--noise",
                                 help="Relative gain scatter per trace (0.03 = 3%; at most 0.2)."),
+    gain_error: float = typer.Option(0.0, "--gain-error", help="Relative calibration error per "
+                                     "sensor, the same in every trial (at most 0.2)."),
+    white: float = typer.Option(0.0, "--white", help="White noise per sample, relative to the "
+                                "sensor's peak (0.005 = 0.5%)."),
+    baseline: float = typer.Option(0.0, "--baseline", help="Constant offset per trace, "
+                                   "relative to the sensor's peak (records a pre-trigger)."),
     trials: int = typer.Option(5, "--trials", min=1, help="Repeated impacts."),
     seed: int = typer.Option(None, "--seed", help="Random seed (default: drawn, and recorded)."),
     peaks: bool = typer.Option(False, "--peaks", help="Write peaks (sensor,trial,peak_force_N,"
@@ -127,59 +203,11 @@ def synth_cli(
     cfg = load_config(config, set_)
     text = synthesize(cfg, trials=trials, noise=noise, jitter=parse_time(jitter, "--jitter"),
                       seed=seed, every=parse_time(every, "--every"), peaks=peaks,
-                      calibration=calibration, overrides=set_)
+                      calibration=calibration, overrides=set_, gain_error=gain_error,
+                      white=white, baseline=baseline)
     write_text(output, text)
     rows = sum(1 for line in text.splitlines() if line and not line.startswith("#")) - 1
     console.print(f"wrote {output}: {rows} rows of synthetic data from {config}")
-
-
-# --------------------------------------------------------------------------
-# Reports
-# --------------------------------------------------------------------------
-def fit_report(problem: FitProblem, result: FitResult | None, prof: Profile | None,
-               simulations: int, wall: float) -> dict:
-    """The results as JSON-ready data (SI units); non-finite numbers become None."""
-    target = problem.target
-    report = {"target": target.name, "n_data": target.size,
-              "sensors": problem.data.sensors.tolist(), "simulations": simulations,
-              "wall_time_s": wall}
-    peaks = _peak_summary(problem)
-    report["measured_peak_mean"] = peaks["mean"].tolist()
-    report["measured_peak_sigma"] = peaks["sigma"].tolist()
-    if result is not None:
-        report.update(
-            parameters=[{"key": p.key, "initial": p.initial, "lower": p.lower, "upper": p.upper,
-                         "value": float(v), "stderr": float(s), "at_bound": bool(b)}
-                        for p, v, s, b in zip(result.parameters, result.values, result.stderr,
-                                              result.at_bound)],
-            correlation=result.correlation.tolist(), covariance=result.covariance.tolist(),
-            chi_square=result.chi_square, dof=result.dof,
-            reduced_chi_square=result.reduced_chi_square, success=result.success,
-            message=result.message,
-            fitted_peak=result.fitted.peak_force[problem.data.sensors - 1].tolist(),
-            initial_peak=result.initial.peak_force[problem.data.sensors - 1].tolist())
-    if prof is not None:
-        report["profile"] = {"key": prof.key, "values": prof.values.tolist(),
-                             "chi_square": prof.chi_square.tolist(),
-                             "within_one_sigma": prof.within_one_sigma.tolist()}
-    return report
-
-
-def _finite(value):
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_finite(v) for v in value]
-    return value
-
-
-def _peak_summary(problem: FitProblem) -> dict:
-    target = (problem.target if isinstance(problem.target, PeakTarget)
-              else PeakTarget(problem.data))
-    return {"sensors": target.sensors, "mean": target.mean, "sigma": target.sigma,
-            "weighting": target.weighting}
 
 
 def _print_fit(result: FitResult, problem: FitProblem) -> None:
@@ -204,23 +232,15 @@ def _print_fit(result: FitResult, problem: FitProblem) -> None:
             corr.add_row(f"({k + 1}) {p.key}",
                          *(f"{c:+.3f}" if math.isfinite(c) else "-" for c in row))
         out.print(corr)
-        for i, j in zip(*np.triu_indices(len(result.parameters), 1)):
-            if abs(result.correlation[i, j]) > 0.95:
-                console.print(f"note: {result.parameters[i].key} and {result.parameters[j].key} "
-                              f"are correlated ({result.correlation[i, j]:+.3f}): the data "
-                              "constrain a combination of them better than either")
-    for p, v, s in zip(result.parameters, result.values, result.stderr):
-        if math.isfinite(s) and s > 0.5 * abs(v):
-            console.print(f"note: {p.key} is poorly determined by these data "
-                          f"(standard error {s:.3g}, {s / abs(v):.0%} of its value)"
-                          if v != 0 else f"note: {p.key} is poorly determined")
     out.print(f"chi-square {result.chi_square:.4g} for {result.dof} degrees of freedom: "
               f"reduced chi-square {result.reduced_chi_square:.4g}")
-    if not np.all(np.isfinite(result.stderr)):
-        console.print("warning: the data do not determine every parameter (singular Jacobian); "
-                      "fix some, or measure more sensors")
-    if not result.success:
-        console.print(f"warning: the fit did not converge: {result.message}")
+    if result.gains is not None:
+        overall, sensor = result.gains
+        gains = f"overall gain {overall:.4g}" if problem.calibration.free_gain else ""
+        if problem.calibration.gain_error > 0:
+            gains += (", " if gains else "") + (f"sensor gains {sensor.min():.4g} to "
+                                                 f"{sensor.max():.4g}")
+        out.print(f"calibration: {gains}")
 
 
 def _print_profile(prof: Profile) -> None:
@@ -232,83 +252,3 @@ def _print_profile(prof: Profile) -> None:
     for value, chi, inside in zip(prof.values, prof.chi_square, prof.within_one_sigma):
         table.add_row(f"{value:.6g}", f"{chi:.5g}", f"{chi - low:.4g}", "*" if inside else "")
     out.print(table)
-
-
-# --------------------------------------------------------------------------
-# Figure
-# --------------------------------------------------------------------------
-def figure_format(path) -> str:
-    """The figure format a file name asks for (png without a suffix); ConfigError if unknown."""
-    from matplotlib.backend_bases import FigureCanvasBase
-
-    kind = Path(path).suffix.lstrip(".").lower() or "png"
-    known = FigureCanvasBase.get_supported_filetypes()
-    if kind not in known:
-        raise ConfigError(f"--plot {path}: unknown figure format {kind!r}; expected one of "
-                          + ", ".join(sorted(known)))
-    return kind
-
-
-def plot_fit(path, problem: FitProblem, result: FitResult | None = None,
-             prof: Profile | None = None) -> Path:
-    """Measured vs simulated peaks (and waveforms, and the profile), written atomically.
-
-    Without a fit result the simulated curve is the config's own (one run).
-    """
-    from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global state
-
-    path = Path(path)
-    if result is not None:
-        initial, fitted = result.initial, result.fitted
-    else:
-        with SimulationPool(1) as pool:
-            initial, fitted = None, pool([problem.config])[0]
-    data = problem.data
-    panels = 1 + (data.kind == "waveform") + (prof is not None)
-    figure = Figure(figsize=(6.4, 3.6 * panels), layout="constrained")
-    axes = figure.subplots(panels, 1, squeeze=False)[:, 0]
-    summary = _peak_summary(problem)
-    sensors = summary["sensors"]
-    ax = axes[0]
-    ax.plot(data.sensor, data.peak_force, ".", color="0.7", label="measured trials")
-    ax.errorbar(sensors, summary["mean"], yerr=summary["sigma"], fmt="o", color="k",
-                capsize=3, label="trial mean +- sigma")
-    if initial is not None:
-        ax.plot(sensors, initial.peak_force[sensors - 1], "--", color="C1", label="initial")
-    label = "fitted" if result is not None else "config"
-    ax.plot(sensors, fitted.peak_force[sensors - 1], "-", color="C0", label=label)
-    if result is not None:
-        ax.set_title("\n".join(f"{p.key} = {v:.4g} +- {s:.2g}" for p, v, s in
-                               zip(result.parameters, result.values, result.stderr)),
-                     fontsize=9)
-    ax.set_xlabel("sensor position")
-    ax.set_ylabel("peak force [N]")
-    ax.legend(fontsize=8)
-    row = 1
-    if data.kind == "waveform":
-        traces = (problem.target if isinstance(problem.target, WaveformTarget)
-                  else WaveformTarget(data, DEFAULT_WINDOW, problem.align))
-        ax = axes[row]
-        for k, (s, (at, mean, _)) in enumerate(zip(traces.sensors, traces.measured(fitted))):
-            ax.plot(at * 1e3, mean, color="k", lw=1, label="measured mean" if k == 0 else None)
-            inside = (fitted.time >= at[0]) & (fitted.time <= at[-1])
-            ax.plot(fitted.time[inside] * 1e3, fitted.force[inside, s - 1], color="C0", lw=1,
-                    ls="--", label=label if k == 0 else None)
-        ax.set_xlabel("time [ms]")
-        ax.set_ylabel("sensor force [N]")
-        ax.legend(fontsize=8)
-        row += 1
-    if prof is not None:
-        ax = axes[row]
-        ax.plot(prof.values, prof.chi_square, "o-", color="C0")
-        ax.axhline(prof.minimum + prof.scale, color="0.5", ls=":",
-                   label="min + chi2_red (~1 sigma)")
-        if result is not None and prof.key in [p.key for p in result.parameters]:
-            k = [p.key for p in result.parameters].index(prof.key)
-            ax.axvline(result.values[k], color="C3", lw=1, label="best fit")
-        ax.set_xlabel(prof.key)
-        ax.set_ylabel("chi-square")
-        ax.legend(fontsize=8)
-    with atomic_path(path) as tmp:
-        figure.savefig(tmp, format=figure_format(path), dpi=120)
-    return path

@@ -2,7 +2,7 @@
 
 A target is built once from the measured data and turns each simulation's
 :class:`Outcome` into the residual vector r (M,) that
-:mod:`granchan.fitting.fit` hands to least squares; chi-square = sum r^2.
+:mod:`granchan.fitting.problem` hands to least squares; chi-square = sum r^2.
 
 Residuals (M of them, for the K sensors in the file):
 
@@ -36,6 +36,10 @@ Residuals (M of them, for the K sensors in the file):
   trace are correlated (a gain error moves the whole pulse), so its
   covariance is the cluster-robust one, each sensor a cluster
   (:func:`granchan.fitting.fit.covariance`).
+
+Both targets also give their residuals per sensor as (model, measured,
+sigma) (``parts``), which :mod:`granchan.fitting.gains` scales by the
+sensors' calibration gains when those are uncertain.
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granchan.errors import ConfigError, InputError
+from granchan.analysis.pulse_top import top_fit_peaks
 from granchan.io.measured import Measured, first_peak_shifts
 
 PEAK_SIGMA_FLOOR = 1e-3      # sigma_k >= 0.1% of the mean peak
@@ -115,6 +120,12 @@ class PeakTarget:
     def model(self, outcome: Outcome) -> np.ndarray:
         return outcome.peak_force[self.sensors - 1]
 
+    def parts(self, outcome: Outcome) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per sensor: (model (1,), measured (1,), sigma (1,)) [N]."""
+        model = self.model(outcome)
+        return [(model[k:k + 1], self.mean[k:k + 1], self.sigma[k:k + 1])
+                for k in range(self.size)]
+
     def residuals(self, outcome: Outcome) -> np.ndarray:
         return (self.model(outcome) - self.mean) / self.sigma
 
@@ -153,7 +164,13 @@ class WaveformTarget:
                                                                            self.grids)])
 
     def _shifts(self, outcome: Outcome) -> dict[int, float]:
-        return first_peak_shifts(self.data, outcome.peak_time) if self.align else {}
+        """Per-trial shifts for ``align``: the measured peak times are least-squares tops
+        (:mod:`granchan.analysis.pulse_top`), so the simulation's are taken the same way;
+        a top fit of an asymmetric pulse sits off its exact peak, by the same amount in
+        both."""
+        if not self.align:
+            return {}
+        return first_peak_shifts(self.data, top_fit_peaks(outcome.time, outcome.force)[1])
 
     def measured(self, outcome: Outcome):
         """Per sensor: (time (n,) [s] in simulation time, mean (n,) [N], sigma (n,) [N])."""
@@ -171,9 +188,11 @@ class WaveformTarget:
             out.append((at, mean, sigma))
         return out
 
+    def parts(self, outcome: Outcome) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per sensor: (model (n,), measured mean (n,), sigma (n,)) [N] on its window."""
+        return [(np.interp(at, outcome.time, outcome.force[:, s - 1], left=0.0), mean, sigma)
+                for s, (at, mean, sigma) in zip(self.sensors, self.measured(outcome))]
+
     def residuals(self, outcome: Outcome) -> np.ndarray:
-        parts = []
-        for s, (at, mean, sigma) in zip(self.sensors, self.measured(outcome)):
-            sim = np.interp(at, outcome.time, outcome.force[:, s - 1], left=0.0)
-            parts.append((sim - mean) / sigma)
-        return np.concatenate(parts)
+        return np.concatenate([(model - mean) / sigma
+                               for model, mean, sigma in self.parts(outcome)])

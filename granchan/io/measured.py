@@ -14,9 +14,15 @@ columns are ignored):
 
 ``sensor`` is the sensor POSITION number, 1-based, as in the paper: position
 k is the k-th entry of the config's sensor list (``packing.sensors``).
+Every data row has as many fields as the header (a row with more or fewer is
+refused: its columns cannot be told apart).
 ``trial`` numbers repeated impacts; rows with the same trial number are taken
 as recorded during one impact (that is what ``align`` relies on). Time 0 is
-the impact. A ``voltage_V`` (``peak_voltage_V``) column may replace
+the impact; samples before it (a recorder's pre-trigger) hold the sensor's
+zero: their mean is taken off the trace (its baseline offset). The peak of
+each waveform record is the least-squares top of the pulse
+(:func:`granchan.analysis.pulse_top.top_fit_peak`), not its largest sample,
+which noise biases upwards. A ``voltage_V`` (``peak_voltage_V``) column may replace
 ``force_N`` (``peak_force_N``) when a calibration in N/V is given, one factor
 or one per sensor.
 
@@ -42,6 +48,7 @@ PEAK_COLUMNS = ("sensor", "trial", "peak_force_N")
 EXPECTED = ("expected a header sensor,trial,time_s,force_N (or voltage_V) or "
             "sensor,trial,peak_force_N[,peak_time_s] (or peak_voltage_V)")
 MIN_SAMPLES = 3  # a parabolic peak needs the sample before and after the largest
+MAX_NUMBER = 10**9  # sensor and trial numbers: beyond any experiment, inside int64
 
 
 @dataclass(frozen=True)
@@ -50,10 +57,12 @@ class Measured:
 
     sensor, trial, line: (M,) int -- sensor position (1-based), trial number
         and the file line where the record starts (for messages);
-    peak_force: (M,) [N] the largest force of each record (sub-sample
-        parabolic peak for waveforms, as :func:`granchan.analysis.find_peaks`);
+    peak_force: (M,) [N] the peak force of each record (for waveforms the
+        least-squares top of the pulse, after the pre-trigger baseline is
+        taken off: :func:`granchan.analysis.pulse_top.top_fit_peak`);
     peak_time: (M,) [s] its time, NaN where a peaks file gives none;
-    traces: M pairs (time (n,) [s], force (n,) [N]) for a waveform file, () for peaks;
+    traces: M pairs (time (n,) [s], force (n,) [N]) for a waveform file (baseline
+        taken off), () for peaks;
     comments: the file's ``#`` lines, without the ``#``.
     """
 
@@ -88,6 +97,22 @@ class Measured:
             raise InputError(f"{self.source}:{self.line[k]}: column 1 (sensor): sensor "
                              f"{self.sensor[k]} does not exist; the config has sensor "
                              f"positions 1..{count}")
+
+    def select(self, sensors) -> "Measured":
+        """The records of the given sensor positions only; InputError naming any the
+        file lacks (``--sensors``)."""
+        wanted = np.unique(np.asarray(list(sensors), dtype=np.int64))
+        missing = np.setdiff1d(wanted, self.sensors)
+        if len(missing):
+            raise InputError(f"{self.source}: --sensors: no data for sensor(s) "
+                             f"{', '.join(map(str, missing))}; the file has sensors "
+                             f"{', '.join(map(str, self.sensors))}")
+        keep = np.isin(self.sensor, wanted)
+        rows = np.flatnonzero(keep)
+        traces = tuple(self.traces[k] for k in rows) if self.traces else ()
+        return replace(self, sensor=self.sensor[keep], trial=self.trial[keep],
+                       line=self.line[keep], peak_force=self.peak_force[keep],
+                       peak_time=self.peak_time[keep], traces=traces)
 
     def shifted(self, shifts: Mapping[int, float]) -> "Measured":
         """The data with each trial's times moved by ``shifts[trial]`` [s]."""
@@ -156,7 +181,7 @@ def read_measured(path: str | Path, calibration: float | Mapping[int, float] | N
     calibration: [N/V], one factor or {sensor: factor}; required for (and
     only accepted with) a voltage column.
     peak_finder(time (Ts,), force (Ts, S)) -> (peak_force (S,), peak_time (S,));
-    default :func:`granchan.analysis.find_peaks`.
+    default :func:`granchan.analysis.pulse_top.top_fit_peaks`.
     """
     path = Path(path)
     source = str(path)
@@ -178,7 +203,7 @@ def read_measured(path: str | Path, calibration: float | Mapping[int, float] | N
     if not rows:
         raise InputError(f"{source}: empty file (no header, no data); {EXPECTED}")
     header_line, header_text = rows[0]
-    header = [name.strip() for name in next(csv.reader([header_text]))]
+    header = [name.strip() for name in _fields(header_text, source, header_line)]
     columns = _columns(header, source, header_line)
     kind = "waveform" if "time_s" in columns else "peaks"
     value_name = next(n for n in ("force_N", "peak_force_N", "voltage_V", "peak_voltage_V")
@@ -199,7 +224,10 @@ def read_measured(path: str | Path, calibration: float | Mapping[int, float] | N
     parsed = {name: [] for name in wanted}
     lines = []
     for number, raw in rows[1:]:
-        fields = next(csv.reader([raw]))
+        fields = _fields(raw, source, number)
+        if len(fields) > len(header):
+            raise InputError(f"{source}:{number}: {len(fields)} comma-separated fields; "
+                             f"expected {len(header)} as in the header (line {header_line})")
         for name in wanted:
             col = columns[name]
             label = header[col]
@@ -251,6 +279,13 @@ def _columns(header: list[str], source: str, line: int) -> dict[str, int]:
     return columns
 
 
+def _fields(raw: str, source: str, number: int) -> list[str]:
+    try:
+        return next(csv.reader([raw]))
+    except csv.Error as exc:
+        raise InputError(f"{source}:{number}: not a CSV row ({exc})") from None
+
+
 def _what(name: str) -> str:
     if name in ("sensor",):
         return "a sensor position number 1, 2, ..."
@@ -267,6 +302,9 @@ def _number(text: str, name: str, where: str):
             raise InputError(f"{where}: expected {_what(name)}, got {text!r}") from None
         if name == "sensor" and value < 1:
             raise InputError(f"{where}: expected a sensor position number >= 1, got {value}")
+        if abs(value) >= MAX_NUMBER:
+            raise InputError(f"{where}: expected {_what(name)} below {MAX_NUMBER:g}, got "
+                             f"{text[:30]}{'...' if len(text) > 30 else ''}")
         return value
     try:
         value = float(text)
@@ -314,7 +352,7 @@ def _waveforms(source, sensor, trial, line, time, force, time_column, comments,
                 f"{key[0]}, trial {key[1]}), got {time[row]:.9g} s")
         rows.append(row)
     if peak_finder is None:
-        from granchan.analysis import find_peaks as peak_finder
+        from granchan.analysis.pulse_top import top_fit_peaks as peak_finder
     records, traces = [], []
     for (s, t), rows in groups.items():
         where = f"{source}:{line[rows[0]]}: sensor {s}, trial {t}"
@@ -322,6 +360,9 @@ def _waveforms(source, sensor, trial, line, time, force, time_column, comments,
             raise InputError(f"{where}: {len(rows)} sample(s); a waveform needs at least "
                              f"{MIN_SAMPLES}")
         tr_time, tr_force = time[rows], force[rows]
+        before = tr_time < 0
+        if before.any() and not before.all():
+            tr_force = tr_force - tr_force[before].mean()
         top = int(np.argmax(tr_force))
         if top == len(rows) - 1:
             raise InputError(f"{where}: the force is largest at the last sample "

@@ -1,0 +1,145 @@
+"""The Bayesian posterior of fitted constants, by ensemble MCMC (``emcee``).
+
+Same likelihood as the least-squares fit: log L = -chi2(theta) / (2 s^2),
+chi2 the problem's weighted residuals (gains profiled out as in the fit),
+and s^2 the reduced chi-square at the least-squares optimum, the same scale
+the fit's standard errors take from the scatter about the fit (so for a
+linear model the posterior's 68% interval is the fit's +-1 stderr). Priors
+are flat on each parameter's bounds (zero outside them).
+
+The walkers start in a small ball about the least-squares optimum (its
+standard errors, or 1% of the value where undetermined), so little burn-in
+is needed; the first ``BURN_FRACTION`` of the steps is discarded. emcee's
+stretch move updates half the ensemble at a time, and with
+``vectorize=True`` that half is one call of the log-probability: one batch
+of simulations (:meth:`granchan.fitting.pool.SimulationPool.simulate_batch`).
+
+Reported per parameter: the median and the central 68% and 95% credible
+intervals of the kept samples; for the chain: the mean acceptance fraction
+and the integrated autocorrelation time per parameter (emcee's estimate;
+with fewer than ~50 autocorrelation times of steps it is itself rough, and
+the intervals' tails are uncertain: a warning says so).
+"""
+
+from __future__ import annotations
+
+import time as clock
+from dataclasses import dataclass
+
+import numpy as np
+
+from granchan.errors import ConfigError
+from granchan.fitting.fit import FitResult
+from granchan.fitting.pool import SimulationPool
+from granchan.fitting.problem import FitProblem, checked
+from granchan.io.atomic import write_text
+
+BURN_FRACTION = 0.25
+DEFAULT_STEPS = 60
+LONG_ENOUGH = 50  # steps per autocorrelation time for a trustworthy tau
+
+
+@dataclass
+class Posterior:
+    """An MCMC sample of the constants. W walkers, N steps, p parameters."""
+
+    keys: tuple[str, ...]
+    chain: np.ndarray            # (N, W, p)
+    log_prob: np.ndarray         # (N, W)
+    discard: int                 # steps dropped as burn-in
+    acceptance: float            # mean acceptance fraction
+    autocorrelation: np.ndarray  # (p,) integrated autocorrelation time [steps]
+    simulations: int
+    wall_time: float             # [s]
+
+    @property
+    def samples(self) -> np.ndarray:
+        """(n, p) the kept samples, walkers flattened."""
+        return self.chain[self.discard:].reshape(-1, self.chain.shape[2])
+
+    def summary(self) -> list[dict]:
+        """Per parameter: {"median", "credible_68": [lo, hi], "credible_95": [lo, hi]}."""
+        q = np.percentile(self.samples, [2.5, 16, 50, 84, 97.5], axis=0)
+        return [{"median": float(q[2, k]), "credible_68": [float(q[1, k]), float(q[3, k])],
+                 "credible_95": [float(q[0, k]), float(q[4, k])]} for k in range(len(self.keys))]
+
+    def warnings(self) -> list[str]:
+        kept = self.chain.shape[0] - self.discard
+        short = [f"{key} (tau ~ {tau:.3g} steps)" for key, tau in
+                 zip(self.keys, self.autocorrelation) if not kept >= LONG_ENOUGH * tau]
+        if short:
+            return [f"posterior: {kept} kept steps are fewer than {LONG_ENOUGH} autocorrelation "
+                    f"times for {', '.join(short)}: the credible intervals are rough; run more "
+                    "--steps"]
+        return []
+
+
+def sample_posterior(problem: FitProblem, result: FitResult, *, steps: int = DEFAULT_STEPS,
+                     walkers: int | None = None, seed: int = 0, workers: int | None = None,
+                     scheduler=None) -> Posterior:
+    """Sample the posterior of ``result.parameters`` (module docstring).
+
+    walkers: default max(8, 4 p), even; steps: per walker, burn-in included.
+    """
+    import emcee  # a dependency of the posterior only
+
+    parameters = result.parameters
+    p = len(parameters)
+    walkers = int(walkers or max(8, 4 * p))
+    walkers += walkers % 2
+    if walkers < 2 * p:
+        raise ConfigError(f"--walkers: expected at least {2 * p} (two per parameter), "
+                          f"got {walkers}")
+    if steps < 4:
+        raise ConfigError(f"--steps: expected at least 4 steps, got {steps}")
+    lower = np.array([q.lower for q in parameters])
+    upper = np.array([q.upper for q in parameters])
+    scale = result.reduced_chi_square if result.reduced_chi_square > 0 else 1.0
+    start = clock.perf_counter()
+    with SimulationPool(workers, scheduler) as pool:
+
+        def log_prob(points: np.ndarray) -> np.ndarray:
+            """(B, p) -> (B,): one batch of simulations for the points inside the bounds."""
+            inside = np.all((points >= lower) & (points <= upper), axis=1)
+            out = np.full(len(points), -np.inf)
+            configs = [problem.config_at(parameters, x) for x in points[inside]]
+            if configs:
+                outcomes = checked(pool.simulate_batch(configs), configs, parameters)
+                chi = [float(np.sum(problem.residuals(o) ** 2)) for o in outcomes]
+                out[inside] = -0.5 * np.array(chi) / scale
+            return out
+
+        rng = np.random.default_rng(seed)
+        initial = _ball(result, walkers, lower, upper, rng)
+        sampler = emcee.EnsembleSampler(walkers, p, log_prob, vectorize=True,
+                                        seed=int(rng.integers(2**31)))
+        sampler.run_mcmc(initial, steps, progress=False)
+        simulations = pool.simulations
+    discard = int(BURN_FRACTION * steps)
+    tau = sampler.get_autocorr_time(discard=discard, quiet=True, tol=0)
+    return Posterior(tuple(q.key for q in parameters), sampler.get_chain(),
+                     sampler.get_log_prob(), discard, float(np.mean(sampler.acceptance_fraction)),
+                     np.asarray(tau, dtype=float), simulations, clock.perf_counter() - start)
+
+
+def _ball(result: FitResult, walkers: int, lower, upper, rng) -> np.ndarray:
+    """(W, p) starting points about the optimum, strictly inside the bounds."""
+    best = result.values
+    spread = np.where(np.isfinite(result.stderr) & (result.stderr > 0), result.stderr,
+                      0.01 * np.maximum(np.abs(best), 1e-12))
+    points = best + 0.5 * spread * rng.standard_normal((walkers, len(best)))
+    margin = 1e-9 * np.maximum(np.abs(best), 1e-300)
+    return np.clip(points, lower + margin, upper - margin)
+
+
+def write_samples(path, posterior: Posterior) -> None:
+    """The whole chain as CSV: step, walker, each parameter, log_prob (atomic write)."""
+    steps, walkers, _ = posterior.chain.shape
+    lines = [f"# emcee chain: {steps} steps x {walkers} walkers; the first {posterior.discard} "
+             "steps are burn-in",
+             "step,walker," + ",".join(posterior.keys) + ",log_prob"]
+    for n in range(steps):
+        for w in range(walkers):
+            values = ",".join(f"{v:.10g}" for v in posterior.chain[n, w])
+            lines.append(f"{n},{w},{values},{posterior.log_prob[n, w]:.10g}")
+    write_text(path, "\n".join(lines) + "\n")
