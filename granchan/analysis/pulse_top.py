@@ -30,6 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from granchan.analysis.waves import find_peaks
+
 TOP_FRACTION = 0.1   # the window: where the smoothed pulse is within 10% of its top
 SMOOTHING = 5        # samples in the running mean that locates the top
 
@@ -37,23 +39,24 @@ SMOOTHING = 5        # samples in the running mean that locates the top
 def top_fit_peak(time, trace) -> tuple[float, float]:
     """(peak value, peak time) of one pulse; see the module docstring.
 
-    time: (n,) [s] increasing; trace: (n,) finite samples. A trace whose
-    largest smoothed sample is its first or last returns that sample.
+    time: (n,) [s] increasing; trace: (n,) finite samples. Where the top
+    cannot be fitted (its smoothed maximum at an end of the record, fewer
+    than 3 samples, no maximum in the window's parabola) this is the
+    parabola through the largest sample and its neighbours (``find_peaks``).
     """
     time = np.asarray(time, dtype=float)
     trace = np.asarray(trace, dtype=float)
     n = len(trace)
     if n < 3:
-        k = int(np.argmax(trace))
-        return float(trace[k]), float(time[k])
-    width = min(SMOOTHING, n) | 1  # odd, so the running mean stays centred
+        return _three_point(time, trace)
+    width = min(SMOOTHING, n if n % 2 else n - 1)  # odd, so the running mean stays centred
     smooth = np.convolve(trace, np.ones(width) / width, mode="same")
     half = width // 2  # the ends of the running mean see fewer samples: do not trust them
     smooth[:half] = trace[:half]
     smooth[n - half:] = trace[n - half:]
     top = int(np.argmax(smooth))
     if top == 0 or top == n - 1:
-        return float(trace[top]), float(time[top])
+        return _three_point(time, trace)
     level = smooth[top] - TOP_FRACTION * abs(smooth[top])
     lo, hi = top, top
     while lo > 0 and smooth[lo - 1] >= level:
@@ -62,8 +65,8 @@ def top_fit_peak(time, trace) -> tuple[float, float]:
         hi += 1
     lo, hi = min(lo, top - 1), max(hi, top + 1)
     vertex = _vertex(time[lo:hi + 1], trace[lo:hi + 1])
-    if vertex is None:
-        return float(trace[top]), float(time[top])
+    if vertex is None:  # a top too coarsely sampled to fit: the largest sample's parabola
+        return _three_point(time, trace)
     radius = 0.5 * (time[hi] - time[lo])
     inside = np.flatnonzero(np.abs(time - vertex[1]) <= radius)
     if len(inside) >= 3:
@@ -71,6 +74,11 @@ def top_fit_peak(time, trace) -> tuple[float, float]:
         if again is not None:
             vertex = again
     return vertex
+
+
+def _three_point(time, trace) -> tuple[float, float]:
+    peak, at = find_peaks(time, trace)
+    return float(peak), float(at)
 
 
 def _vertex(time, trace) -> tuple[float, float] | None:

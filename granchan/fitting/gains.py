@@ -15,8 +15,9 @@ attenuation from sensor to sensor informs the fit); it costs one degree of
 freedom. For given constants the gains enter linearly, so they are solved
 in closed form at every evaluation (variable projection: with
 a_k = sum m^2 / sigma^2 and b_k = sum m d / sigma^2,
-g_k = (G b_k + 1 / e^2) / (G^2 a_k + 1 / e^2) and G = sum g_k b_k / sum g_k^2
-a_k, alternated to convergence when both are on). The Jacobian of these
+g_k = (G b_k + 1 / e^2) / (G^2 a_k + 1 / e^2), G = sum b_k / sum a_k without
+sensor gains; with both, chi2 is minimised over G by a bounded scalar search
+with g_k(G) in closed form). The Jacobian of these
 profiled residuals with respect to the constants gives the constants'
 covariance with the gains marginalised (the Schur complement), so the
 reported standard errors include what the calibration allows. For the peak
@@ -29,11 +30,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from granchan.errors import ConfigError
 
 MAX_GAIN_ERROR = 0.5
-ALTERNATIONS = 50  # G and g_k alternated: converges geometrically, ~10 suffice at e = 3%
 
 
 @dataclass(frozen=True)
@@ -62,18 +63,26 @@ class Calibration:
         """(G, g (K,)) minimising chi2 for the given per-sensor (model, data, sigma)."""
         a = np.array([float(np.sum((m / s) ** 2)) for m, _, s in parts])
         b = np.array([float(np.sum(m * d / s**2)) for m, d, s in parts])
-        overall, sensor = 1.0, np.ones(len(parts))
-        prior = 1.0 / self.gain_error**2 if self.gain_error > 0 else math.inf
-        for _ in range(ALTERNATIONS if self.free_gain and self.gain_error > 0 else 1):
-            if self.free_gain:
-                denominator = float(np.sum(sensor**2 * a))
-                overall = float(np.sum(sensor * b)) / denominator if denominator > 0 else 1.0
-            if self.gain_error > 0:
-                previous = sensor
-                sensor = (overall * b + prior) / (overall**2 * a + prior)
-                if np.max(np.abs(sensor - previous)) < 1e-12:
-                    break
-        return overall, sensor
+        c = np.array([float(np.sum((d / s) ** 2)) for _, d, s in parts])
+        free = float(np.sum(b) / np.sum(a)) if self.free_gain and np.sum(a) > 0 else 1.0
+        if self.gain_error == 0:
+            return free, np.ones(len(parts))
+        prior = 1.0 / self.gain_error**2
+
+        def sensor_gains(overall):
+            return (overall * b + prior) / (overall**2 * a + prior)
+
+        def chi2(overall):
+            g = sensor_gains(overall)
+            return float(np.sum(overall**2 * g**2 * a - 2 * overall * g * b + c
+                                + prior * (g - 1) ** 2))
+
+        overall = 1.0
+        if self.free_gain:  # one dimension left: a bounded scalar search
+            found = minimize_scalar(chi2, bounds=(0.5 * free, 2.0 * free), method="bounded",
+                                    options={"xatol": 1e-12 * abs(free)})
+            overall = float(found.x)
+        return overall, sensor_gains(overall)
 
     def residuals(self, parts) -> np.ndarray:
         """The weighted residuals with the best gains, then one prior term per sensor."""
