@@ -214,3 +214,64 @@ def test_synth_leaves_out_sensors_the_wave_has_not_reached(files, tmp_path):
     assert kept == list(range(1, len(kept) + 1))
     left_out = ", ".join(str(s) for s in range(len(kept) + 1, SENSORS + 1))
     assert f"left out sensor(s) {left_out}: no peak inside the run" in target.read_text()
+
+
+def test_fit_sensors_gains_and_warnings_in_json(files):
+    result = runner.invoke(app, fit_args(files, files["peaks"], "-p",
+                                         "contact.axial_damping=3e-3:0:0.05", "--sensors", "1-6",
+                                         "--gain-error", "0.03", "--free-gain", "--json"))
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert report["sensors"] == [1, 2, 3, 4, 5, 6] and report["dof"] == 6 - 1 - 1
+    assert report["gain_error"] == 0.03 and report["free_gain"] is True
+    assert len(report["gains"]["sensor"]) == 6 and report["gains"]["overall"] > 0
+    assert isinstance(report["warnings"], list)
+    assert report["warnings"] == []  # the right config, a good fit
+    result = runner.invoke(app, fit_args(files, files["peaks"], "-p",
+                                         "contact.axial_damping=1e-3:0:2e-3", "--json"))
+    warnings = json.loads(result.stdout)["warnings"]
+    assert any("sits on its bound 0.002" in w for w in warnings)
+    # A header naming another config, settings that differ, and the misfit they cause.
+    other = files["folder"] / "other.toml"
+    other.write_text(files["config"].read_text().replace("beads = 22", "beads = 25"))
+    result = runner.invoke(app, ["fit", str(files["peaks"]), "-c", str(other), "--workers", "1",
+                                 "-p", "contact.axial_damping=7e-3:0:0.05", "--json"])
+    assert result.exit_code == 0, result.output
+    warnings = json.loads(result.stdout)["warnings"]
+    assert any("header names config" in w and "other.toml" in w for w in warnings)
+    assert any("settings the fit's config does not have: geometry.beads=22" in w
+               for w in warnings)
+    assert any("reduced chi-square" in w and "far above 1" in w for w in warnings)
+    lines = [line for line in result.stderr.splitlines() if line.startswith("granchan: warning")]
+    assert len(lines) == len(warnings) == 3
+
+
+def test_posterior_json_samples_and_corner_plot(files, tmp_path):
+    chain, figure = tmp_path / "chain.csv", tmp_path / "fit.png"
+    result = runner.invoke(app, fit_args(files, files["peaks"], "-p",
+                                         "contact.axial_damping=5e-3:0:0.05", "--posterior",
+                                         "--steps", "6", "--walkers", "4", "--samples",
+                                         str(chain), "--plot", str(figure), "--json"))
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    (param,) = report["parameters"]
+    post = param["posterior"]
+    assert post["credible_95"][0] <= post["credible_68"][0] <= post["median"]
+    assert post["median"] <= post["credible_68"][1] <= post["credible_95"][1]
+    assert 0 <= report["posterior"]["acceptance_fraction"] <= 1
+    assert len(report["posterior"]["autocorrelation_time"]) == 1
+    assert len(chain.read_text().splitlines()) == 2 + 6 * 4
+    assert (tmp_path / "fit-corner.png").read_bytes()[:4] == b"\x89PNG"
+    assert any("autocorrelation" in w for w in report["warnings"])  # 6 steps: too short
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--samples", "c.csv"], "--samples: saves the posterior's chain; give --posterior"),
+    (["--gain-error", "2"], "--gain-error: expected a relative calibration uncertainty"),
+    (["--sensors", "1-30"], "--sensors: no data for sensor(s) 9"),
+])
+def test_bad_fit_options_exit_2(files, extra, message):
+    result = runner.invoke(app, fit_args(files, files["peaks"], "-p", "contact.axial_damping",
+                                         *extra))
+    assert result.exit_code == 2, result.output
+    assert message in result.stderr

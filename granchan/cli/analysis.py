@@ -20,6 +20,7 @@ from rich.table import Table
 
 from granchan.analysis import (SERIES, compare_energy, energy_at, energy_series, pooled_fit,
                                power_law_fit, wave_table)
+from granchan.analysis.sensors import parse_sensors, select_sensors
 from granchan.cli._app import app, console, friendly, out
 from granchan.model.config import parse_time
 from granchan.errors import ConfigError
@@ -76,7 +77,8 @@ def _fit_or_reason(fit):
 # --------------------------------------------------------------------------
 # granchan waves
 # --------------------------------------------------------------------------
-def waves_report(paths, fit: bool = False, skip_first: int = 0, skip_last: int = 0) -> dict:
+def waves_report(paths, fit: bool = False, skip_first: int = 0, skip_last: int = 0,
+                 sensors=None) -> dict:
     """Wave tables of run files and, with ``fit``, their power laws. Importable.
 
     Returns {"runs": [WaveTable.to_dict() + {"fit": PowerLaw dict or None,
@@ -89,7 +91,8 @@ def waves_report(paths, fit: bool = False, skip_first: int = 0, skip_last: int =
     for path in paths:
         run = read_run(path, states=False)
         _warn_incomplete(run)
-        tables.append(wave_table(run))
+        table = wave_table(run)
+        tables.append(select_sensors(table, sensors) if sensors is not None else table)
     report = {"runs": []}
     for table in tables:
         entry = table.to_dict()
@@ -171,10 +174,13 @@ def waves_cli(
                                   help="Intervals left out of fits at the far end."),
     json_: bool = typer.Option(False, "--json", help="JSON on stdout (SI units)."),
     csv_: bool = typer.Option(False, "--csv", help="CSV on stdout (SI units)."),
+    sensors: str = typer.Option(None, "--sensors", help="Only these sensor positions, e.g. "
+                                "1-10 (the paper's Fig 8) or 1,3,5."),
 ):
     """Peak force, peak time and wave speed at each sensor bead of RUNS."""
     fmt = _output_format(json_, csv_)
-    report = waves_report(runs, fit, skip_first, skip_last)
+    chosen = parse_sensors(sensors) if sensors is not None else None
+    report = waves_report(runs, fit, skip_first, skip_last, chosen)
     if fmt == "json":
         typer.echo(json.dumps(_finite(report), indent=2))
     elif fmt == "csv":

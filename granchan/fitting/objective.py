@@ -32,7 +32,9 @@ Residuals (M of them, for the K sensors in the file):
 - ``target="waveform"``: the trial-averaged trace of each sensor within
   +-window of its measured peak, on the measured time grid (each trial
   interpolated onto the first trial's samples, the simulation likewise),
-  sigma(t) = sqrt(sem(t)^2 + (WAVEFORM_SIGMA_FLOOR peak_k)^2). Samples along a
+  sigma(t) = sqrt(sem(t)^2 + (WAVEFORM_SIGMA_FLOOR peak_k)^2), the model taken
+  at the time offset (one for all sensors: the mean trigger jitter) that fits
+  best (:meth:`WaveformTarget.time_offset`). Samples along a
   trace are correlated (a gain error moves the whole pulse), so its
   covariance is the cluster-robust one, each sensor a cluster
   (:func:`granchan.fitting.fit.covariance`).
@@ -48,6 +50,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from granchan.errors import ConfigError, InputError
 from granchan.analysis.pulse_top import top_fit_peaks
@@ -56,6 +59,7 @@ from granchan.io.measured import Measured, first_peak_shifts
 PEAK_SIGMA_FLOOR = 1e-3      # sigma_k >= 0.1% of the mean peak
 WAVEFORM_SIGMA_FLOOR = 1e-2  # waveform noise floor: 1% of the sensor's peak
 DEFAULT_WINDOW = 100e-6      # [s] half-width of the waveform window
+MAX_OFFSET_SAMPLES = 10      # the waveform's time offset is searched within +-10 samples
 SPREADS = ("sensor", "pooled")
 
 
@@ -78,6 +82,7 @@ class PeakTarget:
     """Peak force per sensor, trial-averaged (module docstring, "Residuals")."""
 
     name = "peaks"
+    nuisance = 0  # fitted quantities besides the constants and gains
 
     def __init__(self, data: Measured, spread: str = "pooled"):
         if spread not in SPREADS:
@@ -134,6 +139,7 @@ class WaveformTarget:
     """Trial-averaged traces around each sensor's peak (module docstring)."""
 
     name = "waveform"
+    nuisance = 1  # the common time offset (time_offset)
 
     def __init__(self, data: Measured, window: float = DEFAULT_WINDOW, align: bool = False):
         if data.kind != "waveform":
@@ -160,6 +166,7 @@ class WaveformTarget:
             self.grids.append(ref_time[inside])
             self.peaks.append(float(np.mean(data.peak_force[rows])))
         self.size = int(sum(len(g) for g in self.grids))
+        self.interval = float(np.median(np.concatenate([np.diff(g) for g in self.grids])))
         self.clusters = np.concatenate([np.full(len(g), s) for s, g in zip(self.sensors,
                                                                            self.grids)])
 
@@ -189,9 +196,38 @@ class WaveformTarget:
         return out
 
     def parts(self, outcome: Outcome) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """Per sensor: (model (n,), measured mean (n,), sigma (n,)) [N] on its window."""
-        return [(np.interp(at, outcome.time, outcome.force[:, s - 1], left=0.0), mean, sigma)
-                for s, (at, mean, sigma) in zip(self.sensors, self.measured(outcome))]
+        """Per sensor: (model (n,), measured mean (n,), sigma (n,)) [N] on its window,
+        the model taken at the best common time offset (:meth:`time_offset`)."""
+        measured = self.measured(outcome)
+        offset = self.time_offset(outcome, measured)
+        return [(self._model(outcome, s, at + offset), mean, sigma)
+                for s, (at, mean, sigma) in zip(self.sensors, measured)]
+
+    @staticmethod
+    def _model(outcome: Outcome, sensor: int, at: np.ndarray) -> np.ndarray:
+        return np.interp(at, outcome.time, outcome.force[:, sensor - 1], left=0.0)
+
+    def time_offset(self, outcome: Outcome, measured=None) -> float:
+        """The offset d [s] of the measured time origin (the trigger) that best fits:
+        model at t + d against the data at t, the same d for every sensor.
+
+        Every trial's trigger is off by its jitter, the same at all sensors, so the
+        trial-mean traces are off by the mean jitter: an error common to all
+        sensors, which the per-sensor cluster-robust covariance cannot see unless
+        it is fitted. A nuisance parameter (one degree of freedom), searched
+        within +-MAX_OFFSET_SAMPLES sample intervals.
+        """
+        measured = self.measured(outcome) if measured is None else measured
+
+        def chi2(offset):
+            return sum(float(np.sum(((self._model(outcome, s, at + offset) - mean) / sigma)
+                                    ** 2))
+                       for s, (at, mean, sigma) in zip(self.sensors, measured))
+
+        bound = MAX_OFFSET_SAMPLES * self.interval
+        found = minimize_scalar(chi2, bounds=(-bound, bound), method="bounded",
+                                options={"xatol": 1e-4 * self.interval})
+        return float(found.x) if found.fun <= chi2(0.0) else 0.0
 
     def residuals(self, outcome: Outcome) -> np.ndarray:
         return np.concatenate([(model - mean) / sigma

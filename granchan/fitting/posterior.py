@@ -111,9 +111,9 @@ def sample_posterior(problem: FitProblem, result: FitResult, *, steps: int = DEF
 
         rng = np.random.default_rng(seed)
         initial = _ball(result, walkers, lower, upper, rng)
-        sampler = emcee.EnsembleSampler(walkers, p, log_prob, vectorize=True,
-                                        seed=int(rng.integers(2**31)))
-        sampler.run_mcmc(initial, steps, progress=False)
+        sampler = emcee.EnsembleSampler(walkers, p, log_prob, vectorize=True)
+        moves = np.random.RandomState(int(rng.integers(2**31))).get_state()  # emcee's own RNG
+        sampler.run_mcmc(emcee.State(initial, random_state=moves), steps, progress=False)
         simulations = pool.simulations
     discard = int(BURN_FRACTION * steps)
     tau = sampler.get_autocorr_time(discard=discard, quiet=True, tol=0)

@@ -51,8 +51,10 @@ class FitProblem:
         return self.calibration.residuals(self.target.parts(outcome))
 
     def dof(self, parameters: int) -> int:
-        """Degrees of freedom: measured values less fitted constants and overall gain."""
-        return self.target.size - parameters - self.calibration.fitted_gains
+        """Degrees of freedom: measured values less the fitted constants, the overall
+        gain and the target's own nuisance parameters."""
+        return (self.target.size - parameters - self.calibration.fitted_gains
+                - self.target.nuisance)
 
     def config_at(self, parameters, values) -> Config:
         """The config with each parameter set to its value."""
