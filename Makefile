@@ -110,3 +110,14 @@ clean-figures:  ## remove the figure images and the run cache (keeps figures/REP
 clean:  ## remove runs and caches (keeps .venv)
 	rm -rf runs .pytest_cache
 	find granchan -name '__pycache__' -type d -prune -exec rm -rf {} +
+
+# --- Fits: are the error bars honest? (docs/fitting.md) ----------------------
+.PHONY: bench-fit-coverage bench-peak-bias wall-friction
+bench-fit-coverage: $(STAMP)  ## fit coverage, bias and wall time on lab-like synthetic data (20 sets per case; ~20 min)
+	PYTHONPATH=. $(PY) benchmarks/fit_coverage.py --sets 20
+
+bench-peak-bias: $(STAMP)  ## bias of the measured-peak estimators at 0.5% white noise, 1 us sampling
+	PYTHONPATH=. $(PY) benchmarks/peak_bias.py
+
+wall-friction: $(STAMP)  ## the bead-wall friction that best reproduces the paper's 1-2-1 energy shares (REPORT.md section)
+	$(PY) -m granchan.report.wall_friction --cache $(CACHE) --jobs $(JOBS)

@@ -10,7 +10,9 @@ the "cal" cases, a 3% calibration error per sensor (fitted with
 ``--gain-error 0.03``). Each set is written as CSV, read back and fitted
 from a start away from the truth. Printed per case: the fraction of sets
 whose truth lies within 1 and 2 standard errors (nominal, for Student's t
-with the fit's dof: ~66% and ~93%), the mean and largest relative bias
+with the fit's dof: ~66% and ~93%), the rms of (value - truth) / stderr
+(ideal ~1: a steadier statistic than the coverage counts), the mean and
+largest relative bias
 (value - truth) / truth, and the wall time per fit.
 
     PYTHONPATH=. .venv/bin/python benchmarks/fit_coverage.py [--sets 20] [--workers 2]
@@ -70,6 +72,7 @@ def run_case(name: str, sets: int, workers: int, seed: int, folder: Path) -> dic
         sims.append(result.simulations)
     z, bias = np.abs(np.array(z)), np.array(bias)
     return {"case": name, "sets": sets, "within_1": float(np.mean(z <= 1)),
+            "rms_z": float(np.sqrt(np.mean(z**2))),
             "within_2": float(np.mean(z <= 2)), "mean_bias": float(np.mean(bias)),
             "bias_sem": float(np.std(bias, ddof=1) / np.sqrt(sets)) if sets > 1 else float("nan"),
             "max_bias": float(np.max(np.abs(bias))), "wall": float(np.mean(walls)),
@@ -90,14 +93,15 @@ def main():
         parser.error(f"unknown case(s) {', '.join(unknown)}; expected from {', '.join(CASES)}")
     folder = Path(tempfile.mkdtemp(prefix="granchan-coverage-"))
     simulate(load_config(ROOT / "configs" / "hex121.toml"))  # compile outside the timings
-    print("| case | sets | within 1 stderr | within 2 stderr | mean bias | max abs bias "
-          "| sims per fit | wall per fit [s] |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| case | sets | within 1 stderr | within 2 stderr | rms (value - truth) / stderr "
+          "| mean bias | max abs bias | sims per fit | wall per fit [s] |")
+    print("|---|---|---|---|---|---|---|---|---|")
     start = time.perf_counter()
-    for index, name in enumerate(chosen):
-        row = run_case(name, args.sets, args.workers, args.seed + 1000 * index, folder)
+    for name in chosen:  # seeds by case, so a subset remakes the same data sets
+        seed = args.seed + 1000 * CASES.index(name)
+        row = run_case(name, args.sets, args.workers, seed, folder)
         print(f"| {row['case']} | {row['sets']} | {row['within_1']:.0%} | {row['within_2']:.0%} "
-              f"| {row['mean_bias']:+.2%} +- {row['bias_sem']:.2%} | {row['max_bias']:.2%} "
+              f"| {row['rms_z']:.2f} | {row['mean_bias']:+.2%} +- {row['bias_sem']:.2%} | {row['max_bias']:.2%} "
               f"| {row['sims']:.1f} | {row['wall']:.2f} |", flush=True)
     print(f"\ntotal wall {time.perf_counter() - start:.0f} s, workers {args.workers}")
 

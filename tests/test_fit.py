@@ -11,9 +11,11 @@ oracle for the covariance formula.
 import numpy as np
 import pytest
 from scipy.optimize import curve_fit
+from scipy.stats import binom
 
 from granchan.model.config import load_config
 from granchan.errors import ConfigError, InputError
+from granchan.fitting.gains import Calibration
 from granchan.fitting.fit import covariance, fit, profile_scan, write_fitted_config
 from granchan.fitting.parameters import Parameter, parse_parameter, parse_profile
 from granchan.fitting.pool import SimulationPool
@@ -88,21 +90,38 @@ def test_chain_fit_recovers_axial_damping_with_a_covering_error(tmp_path, chain)
     assert result.config.contact.axial_damping == pytest.approx(value)
 
 
-def test_standard_errors_cover_the_truth_at_the_nominal_rate(tmp_path, chain):
-    """Over 20 noise draws, +-1 stderr must cover a_n about 68% of the time
-    and +-2 stderr about 95% (t with 11 dof: 66% and 93%); an error bar 2x too
-    small would cover ~38% and ~68%."""
-    config = chain[0]
-    start = parse_parameter("contact.axial_damping=3e-3:0:0.05", config)
-    z = []
-    for seed in range(1, 21):
-        data = measured(tmp_path, chain, seed=seed, peaks=True)
-        result = fit(FitProblem(config, data), [start], workers=2)
-        z.append((result.values[0] - AXIAL) / result.stderr[0])
-    z = np.abs(z)
-    assert np.mean(z <= 1.0) >= 0.5
-    assert np.mean(z <= 2.0) >= 0.8
-    assert np.max(z) < 4.0
+LAB_NOISE = dict(noise=0.03, white=0.005, baseline=0.005, jitter=0.3e-6, every=1e-6)
+
+
+@pytest.mark.parametrize("gain_error", [0.0, 0.03])
+def test_standard_errors_cover_the_truth_at_the_nominal_rate(tmp_path, chain, gain_error):
+    """20 data sets with lab noise (3% gain per trace, 0.5% white noise per 1 us sample,
+    0.5% baseline offsets, 0.3 us jitter; with 3% calibration error per sensor, fitted
+    with the same --gain-error), a_n drawn from 4e-3..9e-3. The truth must lie within
+    1 stderr about 66% of the time and within 2 stderr about 93% (Student's t, 11 dof);
+    20 sets resolve only gross errors, so the counts must fall inside the central 99.8%
+    of those binomials (1 stderr: 6..19 of 20; 2 stderr: >= 14, which error bars 3x
+    too small, covering ~50% within 2 of them, pass 6 times in 100). Without
+    calibration error the mean bias must stay below 1% (the largest-sample peaks
+    gave about -2%)."""
+    base = chain[0]
+    rng = np.random.default_rng(20 + int(gain_error * 100))
+    start = parse_parameter("contact.axial_damping=3e-3:0:0.05", base)
+    z, bias = [], []
+    for seed in range(20):
+        truth = rng.uniform(4e-3, 9e-3)
+        config = base.with_overrides({"contact.axial_damping": truth})
+        data = measured(tmp_path, (config, simulate(config)), seed=seed, gain_error=gain_error,
+                        **LAB_NOISE)
+        result = fit(FitProblem(base, data, calibration=Calibration(gain_error)), [start],
+                     workers=2)
+        z.append((result.values[0] - truth) / result.stderr[0])
+        bias.append(result.values[0] / truth - 1.0)
+    within = [int(np.sum(np.abs(z) <= k)) for k in (1, 2)]
+    assert binom.ppf(0.001, 20, 0.66) <= within[0] <= binom.ppf(0.999, 20, 0.66)
+    assert within[1] >= binom.ppf(0.001, 20, 0.93)
+    if gain_error == 0:
+        assert abs(np.mean(bias)) < 0.01
 
 
 def test_channel_fit_recovers_rotational_damping(tmp_path, channel):
@@ -198,11 +217,17 @@ def test_covariance_matches_curve_fit_and_the_sandwich():
     jacobian = np.column_stack([1 / sigma, x / sigma])
     residuals = (best[0] + best[1] * x - y) / sigma
     assert covariance(jacobian, residuals, 28) == pytest.approx(reference, rel=1e-6)
-    # Singleton clusters: White's heteroscedasticity-robust HC1 estimator.
+    # Singleton clusters: the jackknife is HC3, r_i^2 / (1 - h_ii)^2 in White's meat
+    # (h_ii the leverages), times (n - 1) / n.
     inverse = np.linalg.inv(jacobian.T @ jacobian)
-    meat = (jacobian * residuals[:, None] ** 2).T @ jacobian * 30 / 28
+    leverage = np.einsum("ij,jk,ik->i", jacobian, inverse, jacobian)
+    meat = (jacobian * (residuals / (1 - leverage))[:, None] ** 2).T @ jacobian * 29 / 30
     robust = covariance(jacobian, residuals, 28, clusters=np.arange(30))
     assert robust == pytest.approx(inverse @ meat @ inverse, rel=1e-9)
+    # Clusters of correlated residuals: wider than the independent-residual estimate.
+    shared = residuals + np.repeat(rng.standard_normal(6), 5)
+    assert np.all(np.diag(covariance(jacobian, shared, 28, np.repeat(np.arange(6), 5)))
+                  > np.diag(covariance(jacobian, shared, 28)))
     # A column that does nothing: undetermined, reported as inf.
     degenerate = np.column_stack([jacobian[:, 0], np.zeros(30)])
     assert np.all(np.isinf(covariance(degenerate, residuals, 28)))

@@ -71,6 +71,6 @@ def test_samples_file_and_bad_settings(fitted, tmp_path):
     write_samples(path, post)
     lines = path.read_text().splitlines()
     assert lines[1] == "step,walker,contact.axial_damping,log_prob" and len(lines) == 2 + 8
-    assert post.warnings() and "fewer than 50 autocorrelation times" in post.warnings()[0]
+    assert post.warnings() and "fewer than 20 autocorrelation times" in post.warnings()[0]
     with pytest.raises(ConfigError, match="--steps"):
         sample_posterior(problem, result, steps=2)

@@ -114,6 +114,7 @@ def test_report_file_has_every_number_and_the_study(cache, tmp_path):
         assert heading in text
     assert "Not the paper's set-up" in text
     assert text.count("| damping_mass=effective, wall_friction=0 |") >= 1
+    assert "## Bead-wall friction as a continuous unknown" in text
 
 
 def test_report_command_fails_in_one_line(tmp_path, capsys):

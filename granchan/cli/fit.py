@@ -79,6 +79,8 @@ def fit_cli(
     as_json: bool = typer.Option(False, "--json", help="Print the results as JSON."),
 ):
     """Fit config constants to MEASURED sensor data; report values with uncertainties."""
+    # Long only because typer's signature lists every option; the body parses, calls
+    # granchan.fitting and prints.
     if align not in ALIGN:
         raise ConfigError(f'--align: expected one of "none", "first-peak", got "{align}"')
     cfg = load_config(config, set_)

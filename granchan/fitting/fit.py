@@ -104,9 +104,14 @@ def covariance(jacobian: np.ndarray, residuals: np.ndarray, dof: int,
 
     jacobian: (M, p) of the weighted residuals; residuals: (M,).
     clusters None: (J^T J)^-1 chi2 / dof (SVD pseudo-inverse, like curve_fit).
-    clusters (M,) labels: the cluster-robust sandwich B^-1 (sum_k s_k s_k^T)
-    B^-1 K / (K - p), B = J^T J, s_k = J_k^T r_k over the K clusters, for
-    residuals correlated within a cluster (the samples of one sensor's trace).
+    clusters (M,) labels: for residuals correlated within a cluster (the
+    samples of one sensor's trace), the cluster jackknife (CR3, MacKinnon &
+    White 1985): (K - 1) / K sum_k d_k d_k^T with d_k = (B - J_k^T J_k)^-1
+    s_k, B = J^T J, s_k = J_k^T r_k over the K clusters: d_k is the
+    linearised change of the fit when cluster k is left out. With few
+    clusters (12 sensors on the 1-2-1 channel) the plain sandwich
+    B^-1 (sum_k s_k s_k^T) B^-1 K / (K - p) is too small (its measured
+    1-stderr coverage of a_t was 55%); the jackknife is not.
     """
     _, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
     p = jacobian.shape[1]
@@ -119,9 +124,14 @@ def covariance(jacobian: np.ndarray, residuals: np.ndarray, dof: int,
     labels = np.unique(clusters)
     if len(labels) <= p:
         return np.full((p, p), np.inf)
-    scores = np.array([jacobian[clusters == k].T @ residuals[clusters == k] for k in labels])
-    meat = scores.T @ scores * len(labels) / (len(labels) - p)
-    return inverse @ meat @ inverse
+    hessian = jacobian.T @ jacobian
+    total = np.zeros((p, p))
+    for label in labels:
+        rows = clusters == label
+        part = jacobian[rows]
+        change = np.linalg.pinv(hessian - part.T @ part) @ (part.T @ residuals[rows])
+        total += np.outer(change, change)
+    return total * (len(labels) - 1) / len(labels)
 
 
 def fit(problem: FitProblem, parameters, *, workers: int | None = None,

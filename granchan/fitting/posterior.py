@@ -16,9 +16,13 @@ of simulations (:meth:`granchan.fitting.pool.SimulationPool.simulate_batch`).
 
 Reported per parameter: the median and the central 68% and 95% credible
 intervals of the kept samples; for the chain: the mean acceptance fraction
-and the integrated autocorrelation time per parameter (emcee's estimate;
-with fewer than ~50 autocorrelation times of steps it is itself rough, and
-the intervals' tails are uncertain: a warning says so).
+and the integrated autocorrelation time per parameter (emcee's estimate).
+With fewer than LONG_ENOUGH = 20 autocorrelation times of kept steps the
+intervals' tails are uncertain and a warning says so (emcee's authors ask
+for 50 before trusting tau itself). On the 1-2-1 channel one parameter had
+tau = 3.9 and 5.9 steps in two measured runs, so the default 120 steps x 8
+walkers (968 simulations, 3.6 minutes on the shared 2-core machine) keep
+15-23 tau: add --steps where the warning shows.
 """
 
 from __future__ import annotations
@@ -35,8 +39,8 @@ from granchan.fitting.problem import FitProblem, checked
 from granchan.io.atomic import write_text
 
 BURN_FRACTION = 0.25
-DEFAULT_STEPS = 60
-LONG_ENOUGH = 50  # steps per autocorrelation time for a trustworthy tau
+DEFAULT_STEPS = 120
+LONG_ENOUGH = 20  # kept steps per autocorrelation time (emcee suggests 50 for tau itself)
 
 
 @dataclass
@@ -65,8 +69,10 @@ class Posterior:
 
     def warnings(self) -> list[str]:
         kept = self.chain.shape[0] - self.discard
+        # tau >= 1 by definition; the NaN or 0 of a chain too short to estimate it counts as 1
         short = [f"{key} (tau ~ {tau:.3g} steps)" for key, tau in
-                 zip(self.keys, self.autocorrelation) if not kept >= LONG_ENOUGH * tau]
+                 zip(self.keys, self.autocorrelation)
+                 if not kept >= LONG_ENOUGH * max(tau, 1.0)]
         if short:
             return [f"posterior: {kept} kept steps are fewer than {LONG_ENOUGH} autocorrelation "
                     f"times for {', '.join(short)}: the credible intervals are rough; run more "

@@ -387,9 +387,15 @@ def write_report(path: str | Path, cache: RunCache, *, study: bool = True,
     """
     from granchan.report.markdown import render  # markdown reads this module's tables
 
+    from granchan.report.wall_friction import measure_wall_friction, render_wall_friction
+
     head = headline(cache, overrides, at)
     result = run_study(cache, tuple(choices), overrides, at) if study else None
-    return write_text(path, render(head, result))
+    text = render(head, result)
+    if study:
+        friction = measure_wall_friction(cache, overrides=overrides, at=at)
+        text += "\n" + "\n".join(render_wall_friction(friction))
+    return write_text(path, text)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
