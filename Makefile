@@ -135,3 +135,13 @@ plasticity: $(FIG_DIR)/REPORT.md  ## the plasticity section of figures/REPORT.md
 .PHONY: bench-ensemble
 bench-ensemble: $(STAMP)  ## ensemble runs (simulate_many): ns per bead-step-run for B = 1..128 on 1 and 2 threads, runs/min, bytes/bead
 	$(PY) benchmarks/ensemble.py
+
+# --- Fits: are the error bars honest? (docs/fitting.md) ----------------------
+.PHONY: bench-fit-coverage bench-peak-bias wall-friction
+bench-fit-coverage: $(STAMP)  ## fit coverage, bias and wall time on lab-like synthetic data (20 sets per case; ~20 min)
+	PYTHONPATH=. $(PY) benchmarks/fit_coverage.py --sets 20
+
+bench-peak-bias: $(STAMP)  ## bias of the measured-peak estimators at 0.5% white noise, 1 us sampling
+	PYTHONPATH=. $(PY) benchmarks/peak_bias.py
+
+wall-friction: $(FIG_DIR)/REPORT.md  ## the bead-wall friction that best reproduces the paper's 1-2-1 energy shares (a REPORT.md section)

@@ -27,9 +27,6 @@ GRAPH = architecture.import_graph()
 
 # Known exceptions, each with its reason; each test below fails (strict xfail)
 # once its exception is gone, so that its entry is removed with it.
-LONG_MODULES = {
-    "granchan.fitting.fit": "the fitting engineer splits fit.py in this round (issue 10)",
-}
 # Where every function is at most MAX_FUNCTION_LINES lines (or says why, and is listed here)
 SHORT_FUNCTION_AREAS = ("granchan.model", "granchan.batch", "granchan.report",
                         "granchan.io.export", "granchan.io.measured", "granchan.figures")
@@ -58,13 +55,7 @@ def test_no_import_cycles():
 
 def test_no_module_is_longer_than_400_lines():
     long = architecture.long_modules(architecture.MAX_MODULE_LINES)
-    assert {m: n for m, n in long.items() if m not in LONG_MODULES} == {}
-
-
-@pytest.mark.parametrize("module", [pytest.param(module, marks=pytest.mark.xfail(
-    strict=True, reason=reason)) for module, reason in LONG_MODULES.items()])
-def test_known_long_module_is_shortened(module):
-    assert module not in architecture.long_modules(architecture.MAX_MODULE_LINES)
+    assert long == {}
 
 
 def test_functions_are_at_most_80_lines():

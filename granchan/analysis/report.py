@@ -15,6 +15,7 @@ from granchan.analysis.energy import compare_energy, energy_at, energy_series
 from granchan.analysis.power_law import pooled_fit, power_law_fit
 from granchan.analysis.waves import wave_table
 from granchan.errors import ConfigError
+from granchan.analysis.sensors import select_sensors
 
 __all__ = ["waves_report", "energy_report"]
 
@@ -37,17 +38,20 @@ def _fit_or_reason(fit):
 
 
 def waves_report(paths, fit: bool = False, skip_first: int = 0, skip_last: int = 0,
-                 warn: Callable | None = None) -> dict:
+                 warn: Callable | None = None, sensors=None) -> dict:
     """Wave tables of run files and, with ``fit``, their power laws V = C F^n.
 
     Returns {"runs": [WaveTable.to_dict() + {"fit": PowerLaw dict or None,
     "fit_error": str or None}], "pooled_fit": ..., "pooled_fit_error": ...}
     (pooled keys only with fit and more than one run; "skip_first" and
-    "skip_last" with fit).
+    "skip_last" with fit). sensors: sensor positions to keep
+    (:func:`granchan.analysis.sensors.parse_sensors`), default all.
     """
     if skip_first < 0 or skip_last < 0:
         raise ConfigError("--skip-first/--skip-last: expected a whole number >= 0")
     tables = [wave_table(_read(path, warn)) for path in paths]
+    if sensors is not None:
+        tables = [select_sensors(table, sensors) for table in tables]
     report = {"runs": []}
     for table in tables:
         entry = table.to_dict()

@@ -19,6 +19,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from granchan.analysis import SERIES, energy_report, energy_series, waves_report
+from granchan.analysis.sensors import parse_sensors
 from granchan.cli._app import app, console, friendly, out
 from granchan.model.config import parse_time
 from granchan.errors import ConfigError
@@ -133,10 +134,13 @@ def waves_cli(
                                   help="Intervals left out of fits at the far end."),
     json_: bool = typer.Option(False, "--json", help="JSON on stdout (SI units)."),
     csv_: bool = typer.Option(False, "--csv", help="CSV on stdout (SI units)."),
+    sensors: str = typer.Option(None, "--sensors", help="Only these sensor positions, e.g. "
+                                "1-10 (the paper's Fig 8) or 1,3,5."),
 ):
     """Peak force, peak time and wave speed at each sensor bead of RUNS."""
     fmt = _output_format(json_, csv_)
-    report = waves_report(runs, fit, skip_first, skip_last, warn=_warn_incomplete)
+    chosen = parse_sensors(sensors) if sensors is not None else None
+    report = waves_report(runs, fit, skip_first, skip_last, warn=_warn_incomplete, sensors=chosen)
     if fmt == "json":
         typer.echo(json.dumps(_finite(report), indent=2))
     elif fmt == "csv":

@@ -4,8 +4,9 @@ Two parts: the headline (every number Yang & Sutton (2015) state in the
 text beside granchan's value, :mod:`granchan.report.paper`) and the open
 choices (every combination of the model details the paper leaves open,
 :mod:`granchan.report.study`); :mod:`granchan.report.markdown` writes them.
-With the study, the sections beyond the paper follow (elastic-plastic
-contacts, :mod:`granchan.report.plasticity`).
+With the study, the sections beyond the paper follow (the bead-wall
+friction as a continuous unknown, :mod:`granchan.report.wall_friction`;
+elastic-plastic contacts, :mod:`granchan.report.plasticity`).
 Run it with ``make report`` or ``python -m granchan.report -o figures/REPORT.md``.
 Every value comes from a simulation through the run cache
 (:mod:`granchan.batch.cache`), so a second run only re-measures.
@@ -26,6 +27,7 @@ from granchan.report.markdown import render
 from granchan.report.paper import SHARE_TIME, headline
 from granchan.report.plasticity import plasticity_section, splice
 from granchan.report.study import CHOICES, Choice, run_study
+from granchan.report.wall_friction import measure_wall_friction, render_wall_friction
 
 
 def write_report(path: str | Path, cache: RunCache, *, study: bool = True,
@@ -41,6 +43,8 @@ def write_report(path: str | Path, cache: RunCache, *, study: bool = True,
     result = run_study(cache, tuple(choices), overrides, at) if study else None
     text = render(head, result)
     if study:  # the studies beyond the paper, each its own section
+        friction = measure_wall_friction(cache, overrides=overrides, at=at)
+        text += "\n" + "\n".join(render_wall_friction(friction))
         text = splice(text, plasticity_section(cache, overrides))
     return write_text(path, text)
 
