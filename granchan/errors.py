@@ -29,3 +29,10 @@ class SimulationError(GranchanError, RuntimeError):
     """A run went unstable (NaN, excessive overlap, ledger drift) and was stopped."""
 
     exit_code = 3
+
+
+class Interrupted(GranchanError, KeyboardInterrupt):
+    """Ctrl-C (SIGINT) stopped a run or batch at a clean boundary; the message says what
+    was kept and how to go on. Exit status 130, as a shell reports a SIGINT."""
+
+    exit_code = 130

@@ -41,6 +41,21 @@ class ContactRecorder:
         self.steps.append(step)
         self.parts.append((np.sort(pair, axis=1), normal, tangential, overlap))
 
+    def saved(self) -> dict[str, np.ndarray]:
+        """The frames so far, stacked (what a checkpoint keeps)."""
+        frames = self.frames(1.0, len(self.steps))
+        return {"steps": np.asarray(self.steps, dtype=np.int64), "offset": frames.offset,
+                "pair": frames.pair, "normal": frames.normal_force,
+                "tangential": frames.tangential_force, "overlap": frames.overlap}
+
+    def restore(self, saved: dict[str, np.ndarray]) -> None:
+        """The frames :meth:`saved` returned."""
+        offset = saved["offset"]
+        self.steps = [int(s) for s in saved["steps"]]
+        self.parts = [tuple(saved[k][offset[t]:offset[t + 1]]
+                            for k in ("pair", "normal", "tangential", "overlap"))
+                      for t in range(len(self.steps))]
+
     def frames(self, dt: float, kept: int) -> ContactFrames:
         """The first ``kept`` frames (the states the run kept)."""
         parts = self.parts[:kept]

@@ -1,15 +1,18 @@
 """The time loop around the kernels: config -> packing -> RK4 -> a :class:`~granchan.io.runfile.Run`.
 
-:func:`simulate` is what ``granchan run`` calls, and what notebooks, sweeps
-and fits call too. Order of one run (see also ``kernels.rk4.integrate``):
+:func:`simulate` runs in memory (what notebooks, sweeps and fits call);
+``granchan run`` streams the same loop into the run file
+(:func:`granchan.streamed.run_to_file`). Both start from :func:`prepare`. Order of one run (see also ``kernels.rk4.integrate``):
 
 1. build the packing from the config (relaxed to its static equilibrium
    first when the config has ``[precompression]``: granchan.model.precompress) and
    the contact lists (cell grid with a Verlet skin) with their contact
    coefficients (granchan.model.contact);
-2. integrate in chunks (for the progress callback); a chunk ends early when
-   a particle has moved half a skin, and the lists are then rebuilt with
-   the tangential displacements of surviving contacts carried over;
+2. integrate in chunks of about a quarter second of wall time
+   (``granchan.loop.TimeLoop``: progress, checkpoints and Ctrl-C are served
+   between chunks; the results do not depend on where chunks end); a chunk
+   ends early when a particle has moved half a skin, and the lists are then
+   rebuilt with the tangential displacements of surviving contacts carried over;
 3. within a step: stage-1 force evaluation (with Coulomb truncation and
    sensor/energy sampling on sample steps, state output on output steps),
    stages 2-4, update;
@@ -40,11 +43,11 @@ from granchan.model.precompress import precompress
 from granchan.kernels import dem
 from granchan.kernels import parallel, rk4, verlet
 from granchan.kernels.neighbors import build_pairs, build_wall_contacts, carry_over
+from granchan.loop import MemorySink, TimeLoop
 
 SKIN_FRACTION = 0.1  # Verlet skin as a fraction of the smallest radius
 OVERLAP_LIMIT = 0.05  # stop when an overlap exceeds 5% of a bead radius
 LEDGER_TOLERANCE = 1e-2  # stop when the ledger is off by more than 1% of E0
-CHUNK_STEPS = 4000
 
 STATUS_TEXT = {
     dem.NOT_FINITE: "the state became NaN/inf",
@@ -86,6 +89,11 @@ class _Contacts:
         n_walls = max(len(p.wall_point), 1)
         self.wall_slip = carry_over(self.wall_particle, self.wall_of, wall_slip,
                                     wall_particle, wall_of, n_walls)
+        self._adopt(pair_i, pair_j, wall_of, wall_particle, position.copy())
+
+    def _adopt(self, pair_i, pair_j, wall_of, wall_particle, reference):
+        """Take these lists (built at ``reference`` (N, 2)) and compute their coefficients."""
+        p = self.packing
         self.pair_i, self.pair_j = pair_i, pair_j
         self.wall_of, self.wall_particle = wall_of, wall_particle
         self.pair_coef = pair_coefficients(p.radius, p.mass, p.youngs_modulus, p.poisson_ratio,
@@ -94,9 +102,22 @@ class _Contacts:
                                            p.wall_normal_compliance, p.wall_shear_compliance,
                                            wall_particle, wall_of, **self.options,
                                            **self.wall_options)
-        self.reference = position.copy()
+        self.reference = reference
         self.lists = dem.ContactList(pair_i, pair_j, self.pair_coef, wall_of, wall_particle,
                                      self.wall_coef)
+
+    def saved(self) -> dict[str, np.ndarray]:
+        """What a checkpoint keeps of the lists (the per-contact state is in the state
+        vector; a new per-contact array kept here goes in this dict too)."""
+        return {"pair_i": self.pair_i, "pair_j": self.pair_j, "wall_of": self.wall_of,
+                "wall_particle": self.wall_particle, "reference": self.reference}
+
+    def restore(self, saved: dict[str, np.ndarray]) -> None:
+        """The lists :meth:`saved` returned (coefficients recomputed: the same numbers)."""
+        ints = {k: np.ascontiguousarray(saved[k], dtype=np.int64)
+                for k in ("pair_i", "pair_j", "wall_of", "wall_particle")}
+        self._adopt(ints["pair_i"], ints["pair_j"], ints["wall_of"], ints["wall_particle"],
+                    np.ascontiguousarray(saved["reference"], dtype=np.float64))
 
 
 def law_options(config: Config) -> dem.LawOptions:
@@ -120,6 +141,12 @@ class _Stepper:
         self.carry = np.zeros(verlet.carry_size(packing.size))
         self._lists = None
         self._incidence = None
+
+    def saved(self) -> dict[str, np.ndarray]:
+        return {"carry": self.carry}
+
+    def restore(self, saved: dict[str, np.ndarray]) -> None:
+        self.carry = np.ascontiguousarray(saved["carry"], dtype=np.float64)
 
     def _incidence_of(self, contacts: dem.ContactList, n: int) -> parallel.Incidence:
         if self.threads == 1:
@@ -149,101 +176,95 @@ class _Stepper:
                 numba.set_num_threads(previous)
 
 
-def simulate(config: Config, packing: Packing | None = None,
-             progress: Callable[[int, int], None] | None = None) -> Run:
-    """Run the experiment a config describes; never raises for an unstable run.
-
-    progress(step, total_steps) is called after each chunk.
-    An unstable run returns with ``status == "unstable"`` and ``message``
-    saying why, holding everything computed up to that point.
-    """
+def prepare(config: Config, packing: Packing | None = None) -> TimeLoop:
+    """The time loop of a config at step 0: packing, contact lists, state, integrator."""
     packing = packing if packing is not None else build_packing(config)
     packing = precompress(packing, config)  # a no-op without [precompression]
     solver = config.solver
-    dt = solver.dt
-    total_steps = int(round(solver.duration / dt))
-    sensor_every, output_every = solver.sensor_every, solver.output_every
     n = packing.size
-    n_samples = total_steps // sensor_every + 1
-    n_states = total_steps // output_every + 1
     sensors = packing.sensors
     sensor_slot = np.full(n, -1, np.int64)
     sensor_slot[sensors] = np.arange(len(sensors))
-    x0 = packing.position[:, 0].copy()
-
-    outputs = dem.Outputs(np.zeros((n_samples, len(sensors))), np.zeros((n_samples, dem.N_ENERGY)),
-                          np.zeros((n_states, n, 2)), np.zeros((n_states, n, 2)),
-                          np.zeros((n_states, n)), np.zeros((n_states, n)), np.zeros(1))
     bodies = dem.Bodies(packing.radius, packing.mass, packing.inertia, packing.wall_point,
                         packing.wall_normal)
-    options = law_options(config)
-    sensing = dem.Sensing(sensor_slot, x0, sensors)
+    sensing = dem.Sensing(sensor_slot, packing.position[:, 0].copy(), sensors)
 
     contacts = _Contacts(packing, config)
     contacts.rebuild(packing.position, np.empty(0), np.empty(0))
     motion = np.concatenate([packing.position.ravel(), packing.velocity.ravel(),
                              np.zeros(n), packing.omega])
     state = np.concatenate([motion, contacts.pair_slip, contacts.wall_slip, np.zeros(4)])
-    half_skin_sq = (0.5 * contacts.skin) ** 2
+    run = dict(dt=solver.dt, total_steps=int(round(solver.duration / solver.dt)),
+               sensor_every=solver.sensor_every, output_every=solver.output_every,
+               half_skin_sq=(0.5 * contacts.skin) ** 2, overlap_limit=OVERLAP_LIMIT,
+               ledger_tolerance=LEDGER_TOLERANCE, n=n)
+    loop = TimeLoop(state, contacts, _Stepper(config, packing),
+                    _contact_recorder(config, packing),  # output.contacts: lists at output steps
+                    bodies, law_options(config), sensing, run)
+    loop.packing, loop.config = packing, config
+    return loop
 
-    stepper = _Stepper(config, packing)
-    recorder = _contact_recorder(config, packing)  # output.contacts: lists at output steps
-    if recorder is not None:
-        recorder.record(0, state, contacts)
-    step, rebuilds, status, worst = 0, 0, dem.DONE, 0.0
-    while True:
-        step_end = min(step + CHUNK_STEPS, total_steps)
-        if recorder is not None:
-            step_end = recorder.chunk_end(step, step_end)
-        schedule = dem.Schedule(dt, step_end, total_steps,
-                                sensor_every, output_every, half_skin_sq, OVERLAP_LIMIT,
-                                LEDGER_TOLERANCE)
-        status, step, chunk_worst = stepper(state, step, contacts.lists, bodies, options,
-                                            sensing, schedule, contacts.reference, outputs)
-        worst = max(worst, chunk_worst)
-        if status == dem.REBUILD:
-            at = dem.layout(n, len(contacts.pair_i), len(contacts.wall_of))
-            ledger = state[at.ledger:at.total].copy()
-            contacts.rebuild(state[at.position:at.velocity].reshape(n, 2).copy(),
-                             state[at.pair_slip:at.wall_slip], state[at.wall_slip:at.ledger])
-            state = np.concatenate([state[:at.pair_slip], contacts.pair_slip,
-                                    contacts.wall_slip, ledger])
-            rebuilds += 1
-        if recorder is not None and status in (dem.DONE, dem.REBUILD):
-            recorder.record(step, state, contacts)
-        if status == dem.REBUILD:
-            continue
-        if progress is not None:
-            progress(step, total_steps)
-        if status != dem.DONE or step >= total_steps:
-            break
 
-    result_status, message = "complete", ""
-    if status != dem.DONE:
-        result_status = "unstable"
-        message = (STATUS_TEXT[status].format(limit=OVERLAP_LIMIT, tol=LEDGER_TOLERANCE)
-                   + f" at t = {step * dt:.6g} s (step {step}); try a smaller solver.dt "
-                   f"(now {dt:g} s)")
-    if status == dem.DONE:
-        kept_samples, kept_states = n_samples, n_states
-    else:
-        # stopped at a sample step, before its sample (the bad one) and its
-        # state output: keep the rows of the steps before it
-        kept_samples = step // sensor_every
-        kept_states = -(-step // output_every)
+def row_counts(loop: TimeLoop) -> tuple[int, int]:
+    """(sample rows, state rows) of the whole run."""
+    r = loop.run
+    return r["total_steps"] // r["sensor_every"] + 1, r["total_steps"] // r["output_every"] + 1
+
+
+def simulate(config: Config, packing: Packing | None = None,
+             progress: Callable[[int, int], None] | None = None) -> Run:
+    """Run the experiment a config describes, in memory; never raises for an unstable run.
+
+    progress(step, total_steps) is called after each chunk (about every
+    granchan.loop.CHUNK_SECONDS). An unstable run returns with ``status ==
+    "unstable"`` and ``message`` saying why, holding everything computed up to that point.
+    """
+    loop = prepare(config, packing)
+    n_samples, n_states = row_counts(loop)
+    sink = MemorySink(n_samples, n_states, loop.run["n"], len(loop.packing.sensors),
+                      loop.initial_energy)
+    total = loop.run["total_steps"]
+    loop.advance(sink, on_chunk=None if progress is None else
+                 (lambda lp: progress(lp.step, total)))
+    out = sink.outputs
+    return result_of(loop, {name: getattr(out, name)[:loop.states] for name in STATE_NAMES},
+                     out.sensor_force[:loop.samples], out.energy[:loop.samples])
+
+
+STATE_NAMES = ("position", "velocity", "angle", "omega")
+
+
+def status_of(loop: TimeLoop) -> tuple[str, str]:
+    """(status, message) of a finished loop: "complete" or "unstable" with the reason."""
+    if loop.status == dem.DONE:
+        return "complete", ""
+    dt = loop.run["dt"]
+    return "unstable", (STATUS_TEXT[loop.status].format(limit=OVERLAP_LIMIT, tol=LEDGER_TOLERANCE)
+                        + f" at t = {loop.step * dt:.6g} s (step {loop.step}); try a smaller "
+                        f"solver.dt (now {dt:g} s)")
+
+
+def result_of(loop: TimeLoop, states: dict[str, np.ndarray], sensor_force: np.ndarray,
+              energy: np.ndarray) -> Run:
+    """The :class:`Run` of a finished loop, given its rows (a state left out: empty)."""
+    r = loop.run
+    dt, se, oe = r["dt"], r["sensor_every"], r["output_every"]
+    status, message = status_of(loop)
+    n = r["n"]
+    states = {name: states.get(name, np.zeros((0, n, 2) if name in ("position", "velocity")
+                                              else (0, n))) for name in STATE_NAMES}
     return Run(
-        config=config, packing=packing, dt=dt, duration=total_steps * dt, steps=step,
-        time=np.arange(kept_states) * output_every * dt,
-        position=outputs.position[:kept_states], velocity=outputs.velocity[:kept_states],
-        angle=outputs.angle[:kept_states], omega=outputs.omega[:kept_states],
-        sensor_time=np.arange(kept_samples) * sensor_every * dt,
-        sensor_force=outputs.sensor_force[:kept_samples],
-        energy={name: outputs.energy[:kept_samples, k].copy()
-                for k, name in enumerate(dem.ENERGY_TERMS)},
-        initial_energy=float(outputs.initial_energy[0]),
-        status=result_status, message=message, max_overlap_ratio=float(worst),
-        rebuilds=rebuilds, extras={"integrator": stepper.integrator, "threads": stepper.threads},
-        contacts=recorder.frames(dt, kept_states) if recorder is not None else None,
+        config=loop.config, packing=loop.packing, dt=dt, duration=r["total_steps"] * dt,
+        steps=loop.step, time=np.arange(loop.states) * oe * dt,
+        position=states["position"], velocity=states["velocity"], angle=states["angle"],
+        omega=states["omega"], sensor_time=np.arange(loop.samples) * se * dt,
+        sensor_force=sensor_force,
+        energy={name: energy[:, k].copy() for k, name in enumerate(dem.ENERGY_TERMS)},
+        initial_energy=float(loop.initial_energy[0]), status=status, message=message,
+        max_overlap_ratio=float(loop.worst), rebuilds=loop.rebuilds,
+        extras={"integrator": loop.stepper.integrator, "threads": loop.stepper.threads},
+        contacts=(loop.recorder.frames(dt, loop.states) if loop.recorder is not None
+                  else None),
     )
 
 

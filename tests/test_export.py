@@ -37,9 +37,21 @@ def run_file(tmp_path_factory):
     return path
 
 
-def heavy_items(element):
-    """(hdf path, declared dims) of every HDF DataItem under element."""
+def dereferenced(root, item):
+    """The DataItem ``item`` names by an XPath Reference (itself if it is no reference)."""
+    if item.get("Reference") != "XML":
+        return item
+    xpath = item.text.strip()
+    assert xpath.startswith("/Xdmf/")
+    found = root.find("./" + xpath[len("/Xdmf/"):])
+    assert found is not None, xpath
+    return found
+
+
+def heavy_items(root, element):
+    """(hdf path, declared dims) of every HDF DataItem under element, references followed."""
     for item in element.iter("DataItem"):
+        item = dereferenced(root, item)
         if item.get("Format") == "HDF":
             yield item.text.strip(), tuple(int(d) for d in item.get("Dimensions").split())
 
@@ -57,8 +69,10 @@ def test_xdmf_sidecar_points_at_datasets_with_the_right_shapes(run_file):
     with h5py.File(run_file, "r") as f:
         for t, grid in enumerate(grids):
             assert float(grid.find("Time").get("Value")) == run.time[t]
-            assert grid.find("Topology").get("NumberOfElements") == str(n)
-            for reference, dims in heavy_items(grid):
+            topology = root.find("./Domain/Topology")
+            assert grid.find("Topology").get("Reference") == "/Xdmf/Domain/Topology[1]"
+            assert topology.get("NumberOfElements") == str(n)
+            for reference, dims in heavy_items(root, grid):
                 file_name, dataset = reference.split(":")
                 assert (run_file.parent / file_name).resolve() == run_file.resolve()
                 assert dataset in f and f[dataset].shape == dims, reference
@@ -66,6 +80,7 @@ def test_xdmf_sidecar_points_at_datasets_with_the_right_shapes(run_file):
                 if slab.get("ItemType") != "HyperSlab":
                     continue
                 select, heavy = list(slab)
+                heavy = dereferenced(root, heavy)
                 rank = int(select.get("Dimensions").split()[1])
                 start, stride, count = np.array(select.text.split(), int).reshape(3, rank)
                 shape = f[heavy.text.split(":")[1]].shape

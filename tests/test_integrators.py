@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from conftest import STEEL_M, run_text
 
-import granchan.simulate as simulate_module
+import granchan.loop as loop_module
 from granchan.cli import app
 from granchan.model.config import load_config
 from granchan.errors import ConfigError
@@ -106,7 +106,7 @@ output_every = 10
 def test_verlet_does_not_depend_on_chunks_or_rebuilds(monkeypatch):
     whole = run_text(WIDE, VERLET)
     assert whole.rebuilds > 0
-    monkeypatch.setattr(simulate_module, "CHUNK_STEPS", 77)
+    monkeypatch.setattr(loop_module, "CHUNK_SECONDS", 0.0)  # one step a chunk
     chunked = run_text(WIDE, VERLET)
     assert np.array_equal(whole.position, chunked.position)
     assert np.array_equal(whole.sensor_force, chunked.sensor_force)

@@ -13,7 +13,7 @@ import sys
 import typer
 from rich.console import Console
 
-from granchan.errors import GranchanError
+from granchan.errors import GranchanError, Interrupted
 
 app = typer.Typer(
     name="granchan",
@@ -43,6 +43,9 @@ def friendly(command):
     def wrapper(*args, **kwargs):
         try:
             return command(*args, **kwargs)
+        except Interrupted as exc:  # not an error: say what was kept and how to go on
+            print(f"granchan: {exc}", file=sys.stderr)
+            raise typer.Exit(exc.exit_code) from None
         except GranchanError as exc:
             fail(str(exc), exc.exit_code)
 

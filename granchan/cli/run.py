@@ -1,35 +1,30 @@
-"""``granchan run CONFIG``: simulate one experiment and write its run file."""
+"""``granchan run CONFIG``: simulate one experiment, streamed into its run file."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import typer
 from rich.markup import escape
-from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from granchan.analysis import find_peaks
-from granchan.cli._app import app, console, fail, friendly, out
+from granchan.analysis.waves import wave_table
+from granchan.cli._app import app, fail, friendly, out
+from granchan.cli.progress import step_progress
 from granchan.model.config import load_config
-from granchan.io.runfile import write_run
-from granchan.simulate import simulate
+from granchan.streamed import run_to_file
+
+DIGEST_SENSORS = 20  # more sensors than this: a digest (first, every k-th, last reached)
 
 
 def run_experiment(config_path: Path, output: Path | None = None, overrides=(),
-                   show_progress: bool = False):
-    """Load, simulate and write; returns (config, result, path). Importable."""
+                   show_progress: bool = False, resume: bool = False):
+    """Load, simulate into the run file, return (config, run read back without states, path)."""
     config = load_config(config_path, overrides)
     path = Path(output) if output is not None else config.output_path
-    if show_progress:
-        with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                      TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn(),
-                      console=console, transient=True) as bar:
-            task = bar.add_task(config.name, total=1.0)
-            result = simulate(config, progress=lambda s, n: bar.update(task, completed=s / n))
-    else:
-        result = simulate(config)
-    write_run(path, config, result)
+    with step_progress(config.name, show_progress) as progress:
+        result = run_to_file(config, path, resume=resume, progress=progress)
     return config, result, path
 
 
@@ -42,25 +37,62 @@ def run_cli(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="No progress bar or summary."),
     threads: int = typer.Option(None, "--threads", min=1, help="Threads of the force kernel "
                                 "(solver.threads; the same numbers as 1 thread)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue from the run's last "
+                                "checkpoint (Ctrl-C or solver.checkpoint_every)."),
+    all_sensors: bool = typer.Option(False, "--all-sensors", help="Summarise every sensor "
+                                     f"(default: a digest beyond {DIGEST_SENSORS})."),
 ):
     """Simulate CONFIG and write an HDF5 run file."""
     if threads is not None:
         set_ = [*set_, f"solver.threads={threads}"]
-    cfg, result, path = run_experiment(config, output, set_, show_progress=not quiet)
+    cfg, result, path = run_experiment(config, output, set_, show_progress=not quiet,
+                                       resume=resume)
     if not result.complete:
         fail(f"{config}: run stopped: {result.message}; what was computed is in {path} "
              '(status "unstable")', 3)
     if quiet:
         return
     integrator = {"rk4": "RK4", "verlet": "velocity-Verlet"}[cfg.solver.integrator]
-    table = Table(title=f"{cfg.name}: {result.steps} {integrator} steps of {result.dt:g} s")
-    for header in ("sensor bead", "peak force [N]", "peak time [ms]"):
-        table.add_column(escape(header), justify="right")  # "[ms]" would be read as markup
-    if len(result.packing.sensors) and len(result.sensor_time):
-        peak_force, peak_time = find_peaks(result.sensor_time, result.sensor_force)
-        for bead, force, when in zip(result.packing.sensors, peak_force, peak_time):
-            table.add_row(str(bead), f"{force:.2f}", f"{when * 1e3:.4f}")
-    out.print(table)
+    out.print(sensor_summary(result, f"{cfg.name}: {result.steps} {integrator} steps of "
+                                     f"{result.dt:g} s", all_sensors))
     out.print(f"energy ledger closure error: {result.closure_error:.2e} of E0 = "
               f"{result.initial_energy:.4e} J")
     out.print(f"wrote {path}")
+
+
+def sensor_rows(resolved: np.ndarray, everything: bool) -> np.ndarray:
+    """Which sensors a summary lists: all, or the first, every k-th and the last reached."""
+    count = len(resolved)
+    if everything or count <= DIGEST_SENSORS:
+        return np.arange(count)
+    step = -(-count // (DIGEST_SENSORS - 2))
+    picked = set(range(0, count, step)) | {count - 1}
+    reached = np.flatnonzero(resolved)
+    if len(reached):
+        picked.add(int(reached[-1]))
+    return np.array(sorted(picked))
+
+
+def sensor_summary(result, title: str, everything: bool = False) -> Table:
+    """The peak table of a run; a sensor whose peak is not resolved (its maximum at the
+    end of the record, or no wave yet) is marked, as ``granchan waves`` does."""
+    table = Table(title=title)
+    for header in ("sensor bead", "peak force [N]", "peak time [ms]"):
+        table.add_column(escape(header), justify="right")  # "[ms]" would be read as markup
+    if not len(result.packing.sensors) or not len(result.sensor_time):
+        return table
+    waves = wave_table(result)
+    rows = sensor_rows(waves.resolved, everything)
+    for k in rows:
+        edge = "" if waves.resolved[k] else " *"
+        table.add_row(str(waves.bead[k]), f"{waves.peak_force[k]:.2f}{edge}",
+                      f"{waves.peak_time[k] * 1e3:.4f}{edge}")
+    notes = []
+    if len(rows) < len(waves.bead):
+        notes.append(f"{len(rows)} of {len(waves.bead)} sensors (first, every "
+                     f"{rows[1] - rows[0]}th, last reached); --all-sensors lists all")
+    if not waves.resolved.all():
+        notes.append(f"* not resolved ({int((~waves.resolved).sum())} sensors): the wave had "
+                     "not reached it, or its maximum is at the end of the record")
+    table.caption = "\n".join(notes) or None
+    return table

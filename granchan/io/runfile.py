@@ -47,7 +47,8 @@ import numpy as np
 from granchan._version import __version__
 from granchan.errors import ConfigError, InputError
 from granchan.io.atomic import atomic_path
-from granchan.io.contacts import ContactFrames, contacts_of, write_contacts
+from granchan.io.contacts import ContactFrames, contacts_of
+from granchan.io.stream import RunStream, output_choices
 from granchan.io.xdmf import write_xdmf
 from granchan.kernels.dem import ENERGY_TERMS
 from granchan.model.config import Config, load_config
@@ -55,7 +56,7 @@ from granchan.model.contact import restitution_from_damping
 from granchan.model.geometry import Packing, build_packing
 
 SCHEMA_VERSION = 1
-REQUIRED = ("particles/radius", "particles/mass", "time", "state/position", "sensors/time",
+REQUIRED = ("particles/radius", "particles/mass", "time", "sensors/time",
             "sensors/particle", "sensors/force") + tuple(f"energy/{t}" for t in ENERGY_TERMS)
 
 
@@ -197,59 +198,32 @@ def root_attributes(run: Run, config: Config | None = None) -> dict:
 
 def write_run(path: str | Path, config: Config, result: Run,
               extra_attrs: dict | None = None) -> Path:
-    """Write a run to ``path`` (atomically; then its XDMF sidecar); returns the path."""
+    """Write a run to ``path`` (atomically; then its XDMF sidecar); returns the path.
+
+    The same writer as a streamed run (granchan.io.stream), so the files are the same.
+    """
     path = Path(path)
+    fields, compression = output_choices(config)
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w", track_order=True) as f:
+            stream = RunStream.create(f, result.packing, result.dt,
+                                      config.solver.output_every, config.solver.sensor_every,
+                                      fields, compression)
+            stream.append_states({name: getattr(result, name) for name in fields})
+            stream.append_samples(result.sensor_force, np.column_stack(
+                [result.energy[t] for t in ENERGY_TERMS]).reshape(-1, len(ENERGY_TERMS)))
             attrs = root_attributes(result, config)
             attrs.update(extra_attrs or {})
-            for key, value in attrs.items():
-                f.attrs[key] = value
-            _write_datasets(f, result)
-    if config.resolved.get("output", {}).get("xdmf", True):
-        write_xdmf(path)  # RUN.xdmf beside RUN.h5, for ParaView (docs/geometries.md)
+            stream.finish(attrs, result.initial_energy, result.closure_error, result.contacts)
+    write_sidecar(path, config)
     return path
 
 
-def _write_datasets(f: h5py.File, result: Run) -> None:
-    def put(name, data, units):
-        ds = f.create_dataset(name, data=np.asarray(data), track_times=False)
-        ds.attrs["units"] = units
-
-    packing = result.packing
-    put("particles/radius", packing.radius, "m")
-    put("particles/mass", packing.mass, "kg")
-    put("particles/inertia", packing.inertia, "kg m^2")
-    put("particles/youngs_modulus", packing.youngs_modulus, "Pa")
-    put("particles/poisson_ratio", packing.poisson_ratio, "1")
-    put("particles/initial_position", packing.position, "m")
-    put("walls/point", packing.wall_point.reshape(-1, 2), "m")
-    put("walls/normal", packing.wall_normal.reshape(-1, 2), "1")
-    if packing.material_index is not None:
-        put("particles/material_index", packing.material_index, "1")
-        f["particles"].attrs["material_names"] = list(packing.material_names)
-    if packing.wall_passes_striker is not None:
-        put("walls/passes_striker", packing.wall_passes_striker.astype(np.int8), "1")
-    put("time", result.time, "s")
-    put("state/position", result.position, "m")
-    put("state/velocity", result.velocity, "m/s")
-    put("state/angle", result.angle, "rad")
-    put("state/omega", result.omega, "rad/s")
-    put("sensors/time", result.sensor_time, "s")
-    put("sensors/particle", packing.sensors, "1")
-    put("sensors/bead", packing.sensors, "1")
-    put("sensors/force", result.sensor_force, "N")
-    for term in ENERGY_TERMS:
-        put(f"energy/{term}", result.energy[term], "J")
-    f["energy"].attrs["initial_energy"] = result.initial_energy
-    f["energy"].attrs["closure_error"] = result.closure_error
-    # what rebuilds the packing exactly on reading (added after schema 1's first files)
-    put("particles/initial_velocity", packing.velocity, "m/s")
-    put("particles/initial_omega", packing.omega, "rad/s")
-    put("walls/normal_compliance", packing.wall_normal_compliance.reshape(-1), "1/Pa")
-    put("walls/shear_compliance", packing.wall_shear_compliance.reshape(-1), "1/Pa")
-    if result.contacts is not None:  # output.contacts
-        write_contacts(f, result.contacts, put)
+def write_sidecar(path: Path, config: Config) -> None:
+    """RUN.xdmf beside RUN.h5, for ParaView (docs/geometries.md), unless output.xdmf is off."""
+    fields, _ = output_choices(config)
+    if config.resolved.get("output", {}).get("xdmf", True) and "position" in fields:
+        write_xdmf(path)
 
 
 def _beyond_paper_attrs(config: Config, packing) -> dict:
@@ -294,6 +268,12 @@ def read_run(path: str | Path, *, states: bool = True) -> Run:
             raise InputError(f"{path}: its recorded config does not load: {exc}") from None
         get = lambda name: f[name][()]  # noqa: E731
         n = len(f["particles/radius"])
+
+        def state(name, tail):  # output.fields may leave a state dataset out
+            if states and f"state/{name}" in f:
+                return get(f"state/{name}")
+            return np.zeros((0, n, *tail))
+
         return Run(
             config=config, packing=_read_packing(f, config), path=path, _attrs=attrs,
             dt=float(attrs.get("dt", config.solver.dt)),
@@ -305,10 +285,8 @@ def read_run(path: str | Path, *, states: bool = True) -> Run:
             extras={"integrator": attrs.get("integrator", config.solver.integrator),
                     "threads": int(attrs.get("threads", 1))},
             time=get("time"),
-            position=get("state/position") if states else np.zeros((0, n, 2)),
-            velocity=get("state/velocity") if states else np.zeros((0, n, 2)),
-            angle=get("state/angle") if states else np.zeros((0, n)),
-            omega=get("state/omega") if states else np.zeros((0, n)),
+            position=state("position", (2,)), velocity=state("velocity", (2,)),
+            angle=state("angle", ()), omega=state("omega", ()),
             sensor_time=get("sensors/time"), sensor_force=get("sensors/force"),
             energy={t: get(f"energy/{t}") for t in ENERGY_TERMS},
             initial_energy=float(f["energy"].attrs.get("initial_energy", np.nan)),

@@ -63,12 +63,15 @@ Sensing = namedtuple("Sensing", ["sensor_slot", "x0", "sensors"])
 # front, back (S,) [N]; energy (N_ENERGY,) [J]; worst (1,) largest overlap / R
 Probe = namedtuple("Probe", ["front", "back", "energy", "worst"])
 # dt [s]; the loop runs towards step_end of total_steps; samples every
-# sensor_every steps, states every output_every; stability limits
+# sensor_every steps, states every output_every; stability limits; the
+# sample and state rows that outputs' first rows hold (0 when outputs hold the
+# whole run; the streaming writer passes chunk-sized outputs)
 Schedule = namedtuple("Schedule", ["dt", "step_end", "total_steps", "sensor_every",
                                    "output_every", "half_skin_sq", "overlap_limit",
-                                   "ledger_tolerance"])
+                                   "ledger_tolerance", "sample_row0", "state_row0"])
 # sensor_force (Ts, S) [N], energy (Ts, N_ENERGY) [J], position, velocity
-# (T, N, 2), angle, omega (T, N); initial_energy (1,) [J], set at step 0
+# (T, N, 2), angle, omega (T, N) (row r holds sample/state schedule.*_row0 + r);
+# initial_energy (1,) [J], set at step 0
 Outputs = namedtuple("Outputs", ["sensor_force", "energy", "position", "velocity", "angle",
                                  "omega", "initial_energy"])
 
@@ -266,7 +269,7 @@ def record_step(state, step, at, schedule, probe, outputs):
     # would count references on every pass)
     sensor_force, energy_out, position, velocity, angle, omega, initial_energy = outputs
     if step % schedule.sensor_every == 0:
-        row = step // schedule.sensor_every
+        row = step // schedule.sensor_every - schedule.sample_row0
         for s in range(front.shape[0]):
             sensor_force[row, s] = 0.5 * (abs(front[s]) + abs(back[s]))
         for k in range(N_ENERGY):
@@ -282,7 +285,7 @@ def record_step(state, step, at, schedule, probe, outputs):
                 > schedule.ledger_tolerance * initial_energy[0]:
             return LEDGER
     if step % schedule.output_every == 0:
-        row = step // schedule.output_every
+        row = step // schedule.output_every - schedule.state_row0
         pos, vel = at.position, at.velocity
         for p in range(angle.shape[1]):
             position[row, p, 0] = state[pos + 2 * p]

@@ -12,6 +12,7 @@ wraps the result.
 from __future__ import annotations
 
 import math
+import re
 from typing import Any, Mapping
 
 from granchan.errors import ConfigError
@@ -144,6 +145,8 @@ def _check_relations(resolved: dict, raw: dict, source: str) -> None:
         if len(set(sensors)) != len(sensors):
             raise ConfigError(f"{source}: sensors.beads: bead numbers repeat: {sensors}")
     solver = resolved["solver"]
+    if solver.get("checkpoint_every") is not None:
+        wall_seconds(solver["checkpoint_every"], f"{source}: solver.checkpoint_every")
     if solver["dt"] > solver["duration"]:
         raise ConfigError(f"{source}: solver.dt: expected a step shorter than solver.duration "
                           f"({solver['duration']:g} s), got {solver['dt']:g}")
@@ -287,3 +290,16 @@ def _check_beyond_paper(resolved: dict, raw: dict, source: str) -> None:
         raise ConfigError(f"{source}: precompression.{key}: the load is applied through the "
                           'end wall; expected geometry.end = "wall", '
                           f"got {_show(geometry['end'])}")
+
+
+_WALL_UNITS = {"": 1.0, "s": 1.0, "min": 60.0, "h": 3600.0}
+
+
+def wall_seconds(text: str, where: str) -> float:
+    """A wall-clock interval such as "60s", "10min", "1h" or "0" (off), in seconds."""
+    match = re.fullmatch(r"\s*([0-9]+(?:\.[0-9]*)?)\s*(s|min|h|)\s*", text)
+    if match is None or (match.group(2) == "" and float(match.group(1)) != 0.0):
+        raise ConfigError(f'{where}: expected a wall-clock interval like "60s", "10min", '
+                          f'"1h" or "0" (off), got "{text}"')
+    return float(match.group(1)) * _WALL_UNITS[match.group(2)]
+

@@ -189,6 +189,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "integrator": Key("str", "rk4", choices=("rk4", "verlet"),
                           doc="rk4 (the paper's) or velocity Verlet (docs/integrators.md)"),
         "threads": Key("int", 1, minimum=1, doc="threads of the force kernel (1: serial)"),
+        "checkpoint_every": Key("str", None, doc='wall-clock time between checkpoints of '
+                                '"granchan run" ("60s" when unset, "10min", "0" off)'),
     },
     "sensors": {
         "beads": Key("int_list", "auto", minimum=0, doc='"auto" or a list of bead numbers'),
@@ -198,6 +200,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "xdmf": Key("bool", True, doc="write RUN.xdmf beside the run file (ParaView)"),
         "contacts": Key("bool", False, doc="save each saved state's contact list with its "
                         "forces (/contacts; docs/runfile.md)"),
+        "fields": Key("str_list", None, choices=("position", "velocity", "angle", "omega"),
+                      doc="state datasets to save (all when unset)"),
+        "compression": Key("str", None, choices=("none", "lzf", "gzip"),
+                           doc="filter of the growing datasets (none when unset)"),
     },
 }
 
@@ -246,7 +252,8 @@ def _check(value, spec: Key, where: str):
     if kind == "str_list":
         if not isinstance(value, list) or not value:
             raise ConfigError(f"{where}: expected a non-empty list of strings, got {_show(value)}")
-        return [_check(v, Key("str"), f"{where}[{i}]") for i, v in enumerate(value)]
+        return [_check(v, Key("str", choices=spec.choices), f"{where}[{i}]")
+                for i, v in enumerate(value)]
     if kind in ("int_list", "float_list"):
         if kind == "int_list" and spec.default == "auto" and value == "auto":
             return value

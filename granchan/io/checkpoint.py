@@ -1,0 +1,96 @@
+"""Checkpoints of a streamed run: the full solver state beside the partial run file.
+
+A run written to ``RUN.h5`` streams into ``.RUN.h5.partial.tmp`` and, every
+``solver.checkpoint_every`` of wall-clock time (and on Ctrl-C), saves the
+solver state to ``.RUN.h5.checkpoint.tmp`` (an ``.npz``, written under a
+temporary name and renamed, so a checkpoint on disk is always whole): the
+state vector (positions, velocities, angles, spins, every per-contact state
+block, the ledger), the contact lists, the list reference positions, the
+integrator's carried rates, the step counter, the row counts the partial
+file held at that moment, and whatever else the loop lists in its arrays
+(every array is saved by name; nothing here names them one by one). The
+run is RNG-free, so this is all a resume needs to continue bit for bit.
+
+A checkpoint records the resolved config text and the granchan version;
+:func:`load_checkpoint` refuses one from another config or version with a
+one-line :class:`~granchan.errors.InputError`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from granchan._version import __version__
+from granchan.errors import InputError
+from granchan.io.atomic import atomic_path
+from granchan.model.resolve import wall_seconds
+
+DEFAULT_INTERVAL = "60s"
+
+
+def partial_path(path: str | Path) -> Path:
+    """Where the run file ``path`` grows until it is complete (a hidden temporary)."""
+    path = Path(path)
+    return path.parent / f".{path.name}.partial.tmp"
+
+
+def checkpoint_path(path: str | Path) -> Path:
+    """Where the checkpoint of the run file ``path`` lives while the run is partial."""
+    path = Path(path)
+    return path.parent / f".{path.name}.checkpoint.tmp"
+
+
+def checkpoint_interval(config) -> float:
+    """solver.checkpoint_every in seconds (0: no periodic checkpoints)."""
+    text = config.resolved["solver"].get("checkpoint_every") or DEFAULT_INTERVAL
+    return wall_seconds(text, "solver.checkpoint_every")
+
+
+def _digest(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def save_checkpoint(path: str | Path, config, arrays: dict[str, np.ndarray],
+                    counters: dict[str, int | float]) -> Path:
+    """Write the checkpoint of run file ``path``: named arrays and scalar counters."""
+    target = checkpoint_path(path)
+    meta = {f"meta/{k}": np.asarray(v) for k, v in counters.items()}
+    with atomic_path(target) as tmp:
+        with open(tmp, "wb") as handle:
+            np.savez(handle, **{f"array/{k}": np.asarray(v) for k, v in arrays.items()}, **meta,
+                     **{"id/config": np.asarray(config.toml), "id/version": np.asarray(__version__)})
+    return target
+
+
+def load_checkpoint(path: str | Path, config) -> tuple[dict[str, np.ndarray], dict]:
+    """(arrays, counters) of run file ``path``'s checkpoint; InputError if it cannot resume."""
+    path = Path(path)
+    source = checkpoint_path(path)
+    if not source.exists() or not partial_path(path).exists():
+        raise InputError(f"{path}: no checkpoint to resume from (run without --resume to "
+                         "start the run)")
+    try:
+        with np.load(source, allow_pickle=False) as data:
+            stored = {k: data[k] for k in data.files}
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{source}: unreadable checkpoint ({exc}); run without --resume "
+                         "to start again") from None
+    version = str(stored["id/version"])
+    if version != __version__:
+        raise InputError(f"{path}: the checkpoint was written by granchan {version}, this is "
+                         f"{__version__}; run without --resume to start again")
+    if _digest(str(stored["id/config"])) != _digest(config.toml):
+        raise InputError(f"{path}: the checkpoint is of another config (its resolved TOML "
+                         "differs); run without --resume to start again")
+    arrays = {k[len("array/"):]: v for k, v in stored.items() if k.startswith("array/")}
+    counters = {k[len("meta/"):]: v.item() for k, v in stored.items() if k.startswith("meta/")}
+    return arrays, counters
+
+
+def remove_checkpoint(path: str | Path) -> None:
+    """Remove the checkpoint and partial file of ``path`` (the run is complete or restarted)."""
+    checkpoint_path(path).unlink(missing_ok=True)
+    partial_path(path).unlink(missing_ok=True)

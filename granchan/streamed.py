@@ -1,0 +1,177 @@
+"""A run streamed into its run file, with checkpoints, resume and a clean Ctrl-C.
+
+:func:`run_to_file` is what ``granchan run`` calls. The loop is
+:func:`granchan.simulate.prepare`'s :class:`~granchan.loop.TimeLoop`, the
+same as the in-memory :func:`~granchan.simulate.simulate`; here its sink,
+:class:`FileSink`, appends each chunk's rows to ``.RUN.h5.partial.tmp``
+(granchan.io.stream) and keeps at most ``BUFFER_BYTES`` of rows in memory,
+so memory does not grow with the number of saved frames. Order between
+chunks: rows appended, progress reported, then a checkpoint (granchan.io
+.checkpoint) when ``solver.checkpoint_every`` of wall time has passed. At the
+end the root attributes are written and the file is renamed to RUN.h5; a
+file at the output path is always a finished run (kill -9 leaves only the
+hidden partial file and its last checkpoint).
+
+Ctrl-C (SIGINT) sets a flag that the loop reads at the next chunk boundary
+(chunks take about a quarter second): the partial file is flushed, a
+checkpoint written and :class:`~granchan.errors.Interrupted` raised (exit
+130), saying how to resume. A second Ctrl-C interrupts at once.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Callable
+
+import h5py
+import numpy as np
+
+from granchan.errors import InputError, Interrupted
+from granchan.io.checkpoint import (checkpoint_interval, checkpoint_path, load_checkpoint,
+                                    partial_path, remove_checkpoint, save_checkpoint)
+from granchan.io.runfile import Run, read_run, root_attributes, write_sidecar
+from granchan.io.stream import RunStream, output_choices
+from granchan.kernels import dem
+from granchan.loop import TimeLoop
+from granchan.simulate import prepare, result_of
+
+BUFFER_BYTES = 64 << 20  # rows held in memory between appends (at least one state frame)
+
+
+class FileSink:
+    """Chunk-sized outputs whose recorded rows are appended to a :class:`RunStream`."""
+
+    def __init__(self, stream: RunStream, loop: TimeLoop):
+        self.stream, self.fields = stream, stream.fields
+        self.n, self.n_sensors = loop.run["n"], len(loop.packing.sensors)
+        self.every = loop.run["sensor_every"], loop.run["output_every"]
+        self.initial_energy = loop.initial_energy
+        self.frames = max(1, BUFFER_BYTES // (48 * self.n))
+        self.rows = max(1, BUFFER_BYTES // (8 * (self.n_sensors + dem.N_ENERGY)))
+        self.outputs = None
+
+    def limit(self, samples: int, states: int, step: int, step_end: int) -> int:
+        """End the chunk before its rows outgrow the buffers."""
+        sensor_every, output_every = self.every
+        return min(step_end, (states + self.frames) * output_every - 1,
+                   (samples + self.rows) * sensor_every - 1)
+
+    def buffers(self, samples: int, states: int, sample_rows: int, state_rows: int):
+        out = self.outputs
+        if out is None or len(out.energy) < sample_rows or len(out.angle) < state_rows:
+            sample_rows = max(sample_rows, 0 if out is None else len(out.energy))
+            state_rows = max(state_rows, 0 if out is None else len(out.angle))
+            n = self.n
+            out = self.outputs = dem.Outputs(
+                np.zeros((sample_rows, self.n_sensors)), np.zeros((sample_rows, dem.N_ENERGY)),
+                np.zeros((state_rows, n, 2)), np.zeros((state_rows, n, 2)),
+                np.zeros((state_rows, n)), np.zeros((state_rows, n)), self.initial_energy)
+        return out, samples, states
+
+    def commit(self, outputs, samples: tuple[int, int], states: tuple[int, int]) -> None:
+        k = samples[1] - samples[0]
+        self.stream.append_samples(outputs.sensor_force[:k], outputs.energy[:k])
+        k = states[1] - states[0]
+        self.stream.append_states({name: getattr(outputs, name)[:k] for name in self.fields})
+
+
+def run_to_file(config, path: str | Path, *, resume: bool = False,
+                progress: Callable[[int, int], None] | None = None,
+                stop: Callable[[TimeLoop], bool] | None = None) -> Run:
+    """Run ``config`` into the run file ``path``; returns the run read back without states.
+
+    resume: continue from the checkpoint of ``path`` (InputError if there is
+    none, or it is of another config or granchan version). progress(step,
+    total_steps) after each chunk. stop(loop) -> True stops at that chunk
+    boundary as Ctrl-C does (checkpoint, then Interrupted; used by tests).
+    """
+    path = Path(path)
+    loop = prepare(config)
+    fields, compression = output_choices(config)
+    partial = partial_path(path)
+    r = loop.run
+    if resume:
+        arrays, counters = load_checkpoint(path, config)
+        try:
+            f = h5py.File(partial, "r+")
+        except OSError:
+            raise InputError(f"{partial}: the partial run file is unreadable (the run was "
+                             "killed while writing?); run without --resume to start again") from None
+        stream = RunStream(f, r["dt"], r["output_every"], r["sensor_every"], fields)
+        stream.truncate(int(counters["states"]), int(counters["samples"]))
+        loop.restore(arrays, counters)
+    else:
+        remove_checkpoint(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        f = h5py.File(partial, "w", track_order=True)
+        stream = RunStream.create(f, loop.packing, r["dt"], r["output_every"],
+                                  r["sensor_every"], fields, compression)
+    with f:
+        done = _advance(loop, FileSink(stream, loop), path, config, progress, stop)
+        if not done:
+            raise Interrupted(
+                f"interrupted at step {loop.step} of {r['total_steps']}; checkpoint saved; "
+                f"resume with: granchan run {config.source} -o {path} --resume")
+        energy = stream.energy()
+        run = result_of(loop, {}, np.zeros((0, len(loop.packing.sensors))),
+                        np.column_stack([energy[t] for t in dem.ENERGY_TERMS]))
+        stream.finish(root_attributes(run, config), run.initial_energy, run.closure_error,
+                      run.contacts)
+    os.replace(partial, path)
+    checkpoint_path(path).unlink(missing_ok=True)
+    write_sidecar(path, config)
+    return read_run(path, states=False)
+
+
+def _advance(loop: TimeLoop, sink: FileSink, path: Path, config, progress, stop) -> bool:
+    """Chunks until the end (True) or an interrupt (False, after a checkpoint)."""
+    interval = checkpoint_interval(config)
+    last = [time.monotonic()]
+    total = loop.run["total_steps"]
+
+    def checkpoint():
+        sink.stream.f.flush()
+        arrays, counters = loop.saved()
+        save_checkpoint(path, config, arrays, counters)
+        last[0] = time.monotonic()
+
+    def on_chunk(lp):
+        if progress is not None:
+            progress(lp.step, total)
+        if interval > 0 and time.monotonic() - last[0] >= interval and not lp.finished:
+            checkpoint()
+
+    with interrupt_flag() as interrupted:
+        done = loop.advance(sink, stop=lambda: interrupted() or (stop is not None
+                                                                 and stop(loop)),
+                            on_chunk=on_chunk)
+    if not done:
+        checkpoint()
+    return done
+
+
+@contextmanager
+def interrupt_flag():
+    """Within the block, the first SIGINT sets a flag (read it by calling the yielded
+    function) instead of raising; a second raises KeyboardInterrupt. Outside the main
+    thread (no signal handlers there) the flag stays False."""
+    hit = []
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+
+    def handler(signum, frame):
+        if hit:
+            raise KeyboardInterrupt
+        hit.append(signum)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield lambda: bool(hit)
+    finally:
+        signal.signal(signal.SIGINT, previous)

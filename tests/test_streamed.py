@@ -1,0 +1,184 @@
+"""Streamed runs (granchan.streamed): the same file as a run in memory, checkpoints,
+resume bit for bit, Ctrl-C, output choices."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from granchan.errors import ConfigError, InputError, Interrupted
+from granchan.io.checkpoint import checkpoint_path, partial_path
+from granchan.io.runfile import read_run, write_run
+from granchan.model.config import load_config
+from granchan.simulate import simulate
+from granchan.streamed import run_to_file
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# a hex packing hit hard enough that its contact lists are rebuilt during the run
+WIDE = """
+[geometry]
+kind = "hex-packing"
+rows = 3
+columns = 8
+end = "wall"
+[striker]
+velocity = 10.0
+[solver]
+dt = 2e-7
+duration = 4e-4
+output_every = 100
+sensor_every = 3
+"""
+
+
+def datasets(path):
+    """Every dataset of a run file, by name, as (dtype, shape, bytes), and every attribute."""
+    found = {}
+    with h5py.File(path, "r") as f:
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                data = obj[()]
+                found[name] = (data.dtype, data.shape, np.asarray(data).tobytes(),
+                               dict(obj.attrs))
+        f.visititems(visit)
+        found["/"] = dict(f.attrs)
+        found["/energy"] = dict(f["energy"].attrs)
+    return found
+
+
+def assert_same_file(a, b):
+    da, db = datasets(a), datasets(b)
+    assert sorted(da) == sorted(db)
+    for name in da:
+        if name.startswith("/"):
+            assert da[name].keys() == db[name].keys(), name
+            for key in da[name]:
+                assert np.array_equal(np.asarray(da[name][key]), np.asarray(db[name][key])), \
+                    (name, key)
+        else:
+            assert da[name][:3] == db[name][:3], name
+            assert da[name][3].keys() == db[name][3].keys(), name
+
+
+@pytest.fixture(autouse=True)
+def _pinned_clock(monkeypatch):
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+
+
+@pytest.mark.parametrize("overrides", [[], ["solver.integrator=verlet"],
+                                       ["output.contacts=true"]])
+def test_a_streamed_run_file_is_the_saved_run_in_memory(tmp_path, overrides):
+    config = load_config(text=WIDE, overrides=overrides)
+    streamed = run_to_file(config, tmp_path / "streamed.h5")
+    memory = simulate(config)
+    assert memory.rebuilds > 0 and streamed.rebuilds == memory.rebuilds
+    write_run(tmp_path / "memory.h5", config, memory)
+    assert_same_file(tmp_path / "streamed.h5", tmp_path / "memory.h5")
+    assert not partial_path(tmp_path / "streamed.h5").exists()
+    assert not checkpoint_path(tmp_path / "streamed.h5").exists()
+
+
+@pytest.mark.parametrize("overrides", [[], ["solver.integrator=verlet"],
+                                       ["output.contacts=true"]])
+def test_an_interrupted_run_resumes_to_the_same_file_bit_for_bit(tmp_path, overrides):
+    config = load_config(text=WIDE, overrides=overrides)
+    whole = tmp_path / "whole.h5"
+    run_to_file(config, whole)
+    path = tmp_path / "resumed.h5"
+    with pytest.raises(Interrupted, match="--resume"):
+        run_to_file(config, path, stop=lambda loop: loop.step >= 777)
+    assert not path.exists()  # a file at the output path is a finished run
+    assert partial_path(path).exists() and checkpoint_path(path).exists()
+    # a second interrupt after a rebuild, then the rest
+    with pytest.raises(Interrupted):
+        run_to_file(config, path, resume=True, stop=lambda loop: loop.step >= 1500)
+    run = run_to_file(config, path, resume=True)
+    assert run.complete and run.rebuilds > 0
+    assert_same_file(path, whole)
+    assert not checkpoint_path(path).exists()
+
+
+def test_resume_refuses_another_config_or_no_checkpoint(tmp_path):
+    config = load_config(text=WIDE)
+    path = tmp_path / "run.h5"
+    with pytest.raises(InputError, match="no checkpoint"):
+        run_to_file(config, path, resume=True)
+    with pytest.raises(Interrupted):
+        run_to_file(config, path, stop=lambda loop: loop.step >= 100)
+    other = load_config(text=WIDE, overrides=["striker.velocity=9.0"])
+    with pytest.raises(InputError, match="another config"):
+        run_to_file(other, path, resume=True)
+    assert not path.exists()
+
+
+def test_checkpoints_are_written_on_the_wall_clock(tmp_path, monkeypatch):
+    import granchan.loop as loop_module
+
+    monkeypatch.setattr(loop_module, "CHUNK_SECONDS", 0.0)  # one step a chunk
+    config = load_config(text=WIDE, overrides=['solver.checkpoint_every="0.001s"'])
+    path = tmp_path / "run.h5"
+    seen = []
+
+    def stop(loop):  # records whether a checkpoint exists yet, then lets the run go on
+        seen.append(checkpoint_path(path).exists())
+        return False
+
+    run_to_file(config, path, stop=stop)
+    assert any(seen) and not seen[0]
+
+
+@pytest.mark.parametrize("bad", ['"60"', '"a minute"', '"-5s"'])
+def test_a_bad_checkpoint_interval_is_refused(bad):
+    with pytest.raises(ConfigError, match="solver.checkpoint_every: expected a wall-clock"):
+        load_config(text=WIDE, overrides=[f"solver.checkpoint_every={bad}"])
+
+
+def test_output_fields_and_compression(tmp_path):
+    config = load_config(text=WIDE, overrides=['output.fields=["position", "omega"]',
+                                               'output.compression="gzip"'])
+    run_to_file(config, tmp_path / "run.h5")
+    with h5py.File(tmp_path / "run.h5") as f:
+        assert sorted(f["state"]) == ["omega", "position"]
+        assert f["state/position"].compression == "gzip"
+        assert f["particles/radius"].compression is None
+    back = read_run(tmp_path / "run.h5")
+    whole = simulate(load_config(text=WIDE))
+    assert np.array_equal(back.position, whole.position)
+    assert np.array_equal(back.omega, whole.omega)
+    assert back.velocity.shape == (0, whole.packing.size, 2)
+    with pytest.raises(ConfigError, match=r"output.fields\[0\]: expected one of"):
+        load_config(text=WIDE, overrides=['output.fields=["spin"]'])
+
+
+def test_ctrl_c_checkpoints_exits_130_and_the_run_resumes(tmp_path):
+    """A real ``granchan run`` in a subprocess, sent SIGINT part way."""
+    config = tmp_path / "wide.toml"
+    # about 5 s of run (1e5 steps/s here); SIGINT once it has written a checkpoint
+    config.write_text(WIDE.replace("duration = 4e-4", "duration = 0.1\ncheckpoint_every = \"0.3s\""))
+    env = dict(os.environ, PYTHONPATH=str(ROOT), SOURCE_DATE_EPOCH="1700000000")
+    command = [sys.executable, "-m", "granchan", "run", str(config), "-q"]
+    path = tmp_path / "run.h5"
+    child = subprocess.Popen([*command, "-o", str(path)], env=env, stderr=subprocess.PIPE,
+                             text=True)
+    deadline = time.monotonic() + 120
+    while not checkpoint_path(path).exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert child.poll() is None, "the run ended before it could be interrupted"
+    child.send_signal(signal.SIGINT)
+    _, stderr = child.communicate(timeout=60)
+    assert child.returncode == 130, stderr
+    assert "--resume" in stderr and "Traceback" not in stderr
+    assert not path.exists() and checkpoint_path(path).exists()
+    resumed = subprocess.run([*command, "-o", str(path), "--resume"], env=env, timeout=300,
+                             capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    whole = tmp_path / "whole.h5"
+    subprocess.run([*command, "-o", str(whole)], env=env, timeout=300, check=True)
+    assert_same_file(path, whole)
