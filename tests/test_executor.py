@@ -90,3 +90,30 @@ def test_dask_executor_on_a_local_cluster():
                                   dashboard_address=None) as cluster:
         with DaskExecutor(cluster.scheduler_address) as executor:
             check_squares(executor.map(square, range(7)))
+
+
+def dies_once(item):
+    """Kill this worker (as kill -9 or the out-of-memory killer would) the first time
+    ``item`` = (value, marker folder, always) runs; then return value squared."""
+    import signal
+    from pathlib import Path
+
+    value, folder, always = item
+    marker = Path(folder) / f"died-{value}"
+    if always or not marker.exists():
+        marker.touch()
+        os.kill(os.getpid(), signal.SIGKILL)
+    return value * value
+
+
+def test_a_killed_worker_costs_only_its_own_task(tmp_path):
+    items = [(k, str(tmp_path), False) for k in range(4)]
+    items[1] = (1, str(tmp_path), True)  # dies every time: failed after one retry
+    (tmp_path / "died-0").touch()        # only 2 dies (once), then succeeds on a fresh worker
+    (tmp_path / "died-3").touch()
+    with ProcessExecutor(2) as executor:
+        outcomes = sorted(executor.map(dies_once, items), key=lambda o: o.index)
+    assert [o.index for o in outcomes] == [0, 1, 2, 3]
+    assert [o.value for o in outcomes if o.ok] == [0, 4, 9]
+    assert not outcomes[1].ok and "worker process died" in outcomes[1].error
+    assert "2 times" in outcomes[1].error

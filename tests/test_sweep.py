@@ -224,3 +224,43 @@ def test_grid_values_and_names_keep_the_grid_digits():
     # three significant digits of the step: distinct values stay distinct
     dense = parse_vary("striker.velocity=1:1.001:11")
     assert len(set(dense.values)) == 11
+
+
+def test_ctrl_c_on_a_sweep_process_writes_nothing_after_it_returns(tmp_path):
+    """A real ``granchan sweep`` on 2 workers, its process group sent SIGINT (as a
+    terminal's Ctrl-C) once a point is done: exit 130 within seconds, no file appears
+    afterwards, index.csv and the files agree, and the same command resumes."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root))
+    command = [sys.executable, "-m", "granchan", "sweep", str(CONFIG), "--vary",
+               "striker.velocity=0.5,0.6,0.7,0.8,0.9", "--set", "solver.duration=4e-3",
+               "--set", "solver.dt=1e-7", "--set", "output.xdmf=false", "-o", str(tmp_path),
+               "--workers", "2", "-q"]
+    child = subprocess.Popen(command, env=env, start_new_session=True,
+                             stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 180
+    while not list(tmp_path.glob("*.h5")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert child.poll() is None, "the sweep ended before it could be interrupted"
+    sent = time.monotonic()
+    os.killpg(child.pid, signal.SIGINT)
+    _, stderr = child.communicate(timeout=60)
+    stopped = time.monotonic() - sent
+    assert child.returncode == 130, stderr
+    assert stopped < 15, stopped
+    files = sorted(p.name for p in tmp_path.iterdir())
+    time.sleep(3)
+    assert sorted(p.name for p in tmp_path.iterdir()) == files  # nothing after the return
+    rows = read_index(tmp_path)
+    assert "interrupted" in [r["status"] for r in rows]
+    for row in rows:  # index.csv and the files agree
+        assert (tmp_path / row["output"]).exists() == (row["status"] == "complete"), row
+    again = subprocess.run(command, env=env, timeout=300, capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert all(r["status"] in ("complete", "resumed") for r in read_index(tmp_path))

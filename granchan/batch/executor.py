@@ -26,13 +26,17 @@ dispatchers for every later task: nothing is compiled per task.
 ``warm_up`` names a function each local worker calls once at start, e.g. to
 load the kernels a sweep will use before its first task.
 
-Ctrl-C (KeyboardInterrupt in the caller) stops cleanly: pending tasks are
-cancelled; local workers get SIGTERM, which each turns into SystemExit so
+Ctrl-C (KeyboardInterrupt in the caller) stops cleanly: no task starts
+after it; local workers get SIGTERM, which each turns into SystemExit so
 that a task being written unwinds (``runfile.write_run`` deletes its
-temporary file); a worker still busy after ``grace`` seconds (inside a
-compiled kernel, where signals wait) is killed. Tasks already running on a
-Dask cluster finish there (Dask cannot interrupt them); their results are
-dropped.
+temporary file) and the worker ends (it takes no further task); the time
+loop returns to Python every quarter second (granchan.loop), so this takes
+well under a second, and a worker still busy after ``grace`` seconds is
+killed. ``map`` returns only when every worker is gone, so nothing is
+written after it. A local worker that dies (kill -9, out of memory) costs
+only its own task: the task is retried once on a fresh worker and the other
+workers go on. Tasks already running on a Dask cluster finish there (Dask
+cannot interrupt them); their results are dropped.
 """
 
 from __future__ import annotations
@@ -40,8 +44,9 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections import deque
 from dataclasses import dataclass
+from multiprocessing.connection import wait as connection_wait
 from typing import Any, Callable, Iterable, Iterator
 
 from granchan.errors import ConfigError, GranchanError
@@ -131,12 +136,45 @@ def _exit_on_term(signum, frame):
     raise SystemExit(128 + signum)
 
 
+def _worker_main(connection, warm_up) -> None:
+    """A local worker: tasks from ``connection`` one at a time until it sends None.
+
+    SIGTERM (the parent stopping on Ctrl-C) unwinds the task as SystemExit and
+    ends the process, so a stopped worker never starts another task.
+    """
+    _worker_start(warm_up)
+    while True:
+        try:
+            message = connection.recv()
+        except EOFError:  # the parent is gone
+            return
+        if message is None:
+            return
+        function, index, item = message
+        connection.send(call_task(function, index, item))
+
+
+class _Worker:
+    """One spawned worker process, its pipe and the task it is running (or None)."""
+
+    def __init__(self, context, warm_up):
+        self.connection, child = context.Pipe()
+        self.process = context.Process(target=_worker_main, args=(child, warm_up), daemon=True)
+        self.process.start()
+        child.close()
+        self.task: int | None = None
+
+
 class ProcessExecutor(Executor):
     """``workers`` local processes (spawned), each running tasks one at a time.
 
     warm_up: a module-level function each worker runs once at start;
     grace: seconds a worker may take to stop after Ctrl-C before it is killed.
+    A worker that dies (kill -9, the out-of-memory killer) costs only its own
+    task, which is retried once on a fresh worker; the others carry on.
     """
+
+    RETRIES = 1
 
     def __init__(self, workers: int | None = None, warm_up: Callable[[], None] | None = None,
                  grace: float = 10.0):
@@ -146,56 +184,84 @@ class ProcessExecutor(Executor):
         self.workers = workers
         self.warm_up = warm_up
         self.grace = grace
-        self._pool: ProcessPoolExecutor | None = None
+        self._live: list[_Worker] = []
 
     def map(self, function, items):
         items = list(items)
         if not items:
             return
-        self._pool = ProcessPoolExecutor(
-            max_workers=min(self.workers, len(items)),
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_worker_start, initargs=(self.warm_up,))
-        pending = {self._pool.submit(call_task, function, index, item): index
-                   for index, item in enumerate(items)}
+        context = multiprocessing.get_context("spawn")
+        queue = deque(range(len(items)))
+        lost: dict[int, int] = {}
         try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    index = pending.pop(future)
-                    error = future.exception()
-                    if error is None:
-                        yield future.result()
-                    else:  # the worker died (killed, out of memory, crashed)
-                        yield TaskOutcome(index, error=f"worker process failed: {error}",
-                                      exit_code=1)
+            self._live = [_Worker(context, self.warm_up)
+                          for _ in range(min(self.workers, len(items)))]
+            while queue or any(w.task is not None for w in self._live):
+                for worker in self._live:
+                    if worker.task is None and queue:
+                        worker.task = queue.popleft()
+                        worker.connection.send((function, worker.task, items[worker.task]))
+                busy = [w for w in self._live if w.task is not None]
+                ready = set(connection_wait([w.connection for w in busy]
+                                            + [w.process.sentinel for w in busy]))
+                for worker in busy:
+                    outcome = None
+                    if worker.connection in ready:
+                        try:
+                            outcome = worker.connection.recv()
+                        except (EOFError, OSError):
+                            outcome = None
+                    if outcome is not None:
+                        worker.task = None
+                        yield outcome
+                    elif worker.process.sentinel in ready or not worker.process.is_alive():
+                        yield from self._lost(worker, lost, queue, context)
         except BaseException:
             self._stop()
             raise
         finally:
             self.close()
 
+    def _lost(self, worker: _Worker, lost: dict, queue: deque, context):
+        """A worker died running its task: retry the task once on a fresh worker."""
+        index = worker.task
+        worker.process.join()
+        self._live.remove(worker)
+        lost[index] = lost.get(index, 0) + 1
+        if lost[index] <= self.RETRIES:
+            queue.appendleft(index)
+        else:
+            yield TaskOutcome(index, error=f"worker process died (exit code "
+                              f"{worker.process.exitcode}; killed, or out of memory?), "
+                              f"{lost[index]} times", exit_code=1)
+        if queue and len(self._live) < self.workers:
+            self._live.append(_Worker(context, self.warm_up))
+
     def _stop(self) -> None:
-        """Cancel what has not started; SIGTERM, then kill, the workers."""
-        pool = self._pool
-        if pool is None:
-            return
-        processes = list(getattr(pool, "_processes", {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for process in processes:
-            if process.is_alive():
-                process.terminate()
-        for process in processes:
-            process.join(self.grace)
-            if process.is_alive():
-                process.kill()
-                process.join()
-        self._pool = None
+        """SIGTERM, then kill, every worker; return when all are gone."""
+        for worker in self._live:
+            if worker.process.is_alive():
+                worker.process.terminate()
+        for worker in self._live:
+            worker.process.join(self.grace)
+            if worker.process.is_alive():
+                worker.process.kill()
+                worker.process.join()
+        self._live = []
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+        for worker in self._live:
+            try:
+                worker.connection.send(None)
+            except (OSError, ValueError):
+                pass
+        for worker in self._live:
+            worker.process.join(self.grace)
+            if worker.process.is_alive():
+                worker.process.kill()
+                worker.process.join()
+            worker.connection.close()
+        self._live = []
 
 
 class DaskExecutor(Executor):

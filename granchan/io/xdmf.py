@@ -65,7 +65,7 @@ def write_xdmf(run_path: str | Path, output: str | Path | None = None) -> Path:
     series = ET.SubElement(domain, "Grid", Name="particles", GridType="Collection",
                            CollectionType="Temporal")
     for t in range(steps):
-        grid = ET.SubElement(series, "Grid", Name=f"state_{t}", GridType="Uniform")
+        grid = ET.SubElement(series, "Grid", Name=f"state_{t}")  # GridType Uniform: the default
         ET.SubElement(grid, "Time", Value=repr(float(times[t])))
         ET.SubElement(grid, "Topology", Reference="/Xdmf/Domain/Topology[1]")
         geometry = ET.SubElement(grid, "Geometry", GeometryType="XY")
@@ -106,11 +106,11 @@ def _reference(parent, name):
 def _slab(parent, name, start, count, result):
     """A HyperSlab DataItem: ``count`` values from ``start`` of the shared dataset ``name``."""
     slab = ET.SubElement(parent, "DataItem", ItemType="HyperSlab", Dimensions=_dims(result))
-    select = ET.SubElement(slab, "DataItem", Dimensions=f"3 {len(start)}", Format="XML")
+    select = ET.SubElement(slab, "DataItem", Dimensions=f"3 {len(start)}")  # Format XML: the default
     select.text = " ".join([_dims(start), _dims((1,) * len(start)), _dims(count)])
     _reference(slab, name)
     return slab
 
 
 def _attribute_element(grid, name):
-    return ET.SubElement(grid, "Attribute", Name=name, Center="Node")
+    return ET.SubElement(grid, "Attribute", Name=name)  # Scalar, Center Node: the defaults
