@@ -2,7 +2,8 @@
 
 :func:`simulate` runs in memory (what notebooks, sweeps and fits call);
 ``granchan run`` streams the same loop into the run file
-(:func:`granchan.streamed.run_to_file`). Both start from :func:`prepare`. Order of one run (see also ``kernels.rk4.integrate``):
+(:func:`granchan.streamed.run_to_file`). Both start from :func:`prepare`.
+Order of one run (see also ``kernels.rk4.integrate``):
 
 1. build the packing from the config (relaxed to its static equilibrium
    first when the config has ``[precompression]``: granchan.model.precompress) and

@@ -101,7 +101,8 @@ def run_to_file(config, path: str | Path, *, resume: bool = False,
             f = h5py.File(partial, "r+")
         except OSError:
             raise InputError(f"{partial}: the partial run file is unreadable (the run was "
-                             "killed while writing?); run without --resume to start again") from None
+                             "killed while writing?); run without --resume to start again") \
+                from None
         stream = RunStream(f, r["dt"], r["output_every"], r["sensor_every"], fields)
         stream.truncate(int(counters["states"]), int(counters["samples"]))
         loop.restore(arrays, counters)

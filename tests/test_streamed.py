@@ -161,7 +161,8 @@ def test_ctrl_c_checkpoints_exits_130_and_the_run_resumes(tmp_path):
     """A real ``granchan run`` in a subprocess, sent SIGINT part way."""
     config = tmp_path / "wide.toml"
     # about 5 s of run (1e5 steps/s here); SIGINT once it has written a checkpoint
-    config.write_text(WIDE.replace("duration = 4e-4", "duration = 0.1\ncheckpoint_every = \"0.3s\""))
+    config.write_text(WIDE.replace("duration = 4e-4",
+                                   'duration = 0.1\ncheckpoint_every = "0.3s"'))
     env = dict(os.environ, PYTHONPATH=str(ROOT), SOURCE_DATE_EPOCH="1700000000")
     command = [sys.executable, "-m", "granchan", "run", str(config), "-q"]
     path = tmp_path / "run.h5"

@@ -24,19 +24,19 @@ collision or a stale file is simulated afresh rather than trusted.
 from __future__ import annotations
 
 import hashlib
-import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from functools import lru_cache
 from pathlib import Path
 from typing import Sequence
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                           TimeElapsedColumn, TimeRemainingColumn)
 
 from granchan._version import __version__
 from granchan.model.config import Config, load_config
 from granchan.batch.code_files import PACKAGE, simulation_code
+from granchan.batch.executor import ProcessExecutor
 from granchan.errors import InputError, SimulationError
 from granchan.io.runfile import Run, read_run, write_run
 
@@ -67,6 +67,11 @@ def run_key(config: Config) -> str:
 def _safe_name(name: str) -> str:
     kept = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
     return kept.strip(".") or "run"
+
+
+def _simulate_item(item: tuple[str, str, str]) -> str:
+    """Executor task: :func:`_simulate_to` of (config text, name, path)."""
+    return _simulate_to(*item)
 
 
 def _simulate_to(config_text: str, name: str, path: str) -> str:
@@ -168,7 +173,8 @@ class RunCache:
         self.directory.mkdir(parents=True, exist_ok=True)
         targets = {key: self.path_for(config) for key, config in missing.items()}
         columns = (TextColumn("[bold]simulating[/] {task.description}"), BarColumn(),
-                   MofNCompleteColumn(), TextColumn("runs"), TimeElapsedColumn())
+                   MofNCompleteColumn(), TextColumn("runs"), TimeElapsedColumn(),
+                   TextColumn("ETA"), TimeRemainingColumn())
         with Progress(*columns, console=self.console, transient=True,
                       disable=not self.progress) as bar:
             task = bar.add_task(f"{len(missing)} missing run(s)", total=len(missing))
@@ -195,18 +201,15 @@ class RunCache:
         bar.update(task, completed=done + 1)
 
     def _simulate_pool(self, missing, targets, bar: Progress, task) -> None:
-        # spawn, not fork: forking a process that has started Numba/OpenMP
-        # threads can deadlock. Workers load the kernels from Numba's cache.
-        context = multiprocessing.get_context("spawn")
+        # granchan.batch.executor's local workers: spawned (forking a process that
+        # has started Numba/OpenMP threads can deadlock), loading the kernels from
+        # Numba's cache; on Ctrl-C none starts a run and all are gone on return;
+        # a worker that dies costs only its run (retried once).
         workers = min(self.jobs, len(missing), os.cpu_count() or 1)
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            futures = [pool.submit(_simulate_to, config.toml, config.name, str(targets[key]))
-                       for key, config in missing.items()]
-            try:
-                for future in as_completed(futures):
-                    future.result()
-                    bar.advance(task)
-            except BaseException:
-                for future in futures:
-                    future.cancel()
-                raise
+        items = [(config.toml, config.name, str(targets[key]))
+                 for key, config in missing.items()]
+        with ProcessExecutor(workers) as executor:
+            for outcome in executor.map(_simulate_item, items):
+                if not outcome.ok:
+                    raise SimulationError(outcome.error)
+                bar.advance(task)

@@ -134,10 +134,13 @@ def animate_cli(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="No messages."),
 ):
     """Animate a run: beads coloured by force or speed, spin shown by a rotating radius."""
+    from granchan.cli.progress import step_progress
     from granchan.figures.animate import animate
     from granchan.io.runfile import read_run
 
-    result = animate(read_run(run), output, color_by=color, fps=fps, every=every, dpi=dpi)
+    with step_progress(f"animating {run.name}", not quiet, unit="frames") as progress:
+        result = animate(read_run(run), output, color_by=color, fps=fps, every=every, dpi=dpi,
+                         progress=progress)
     if not quiet:
         if result.fallback:
             console.print(f"ffmpeg not found: wrote a GIF (pillow) instead of {output}")

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from matplotlib import animation, colormaps
@@ -99,12 +100,14 @@ def _writer(output: Path, fps: int) -> tuple[animation.AbstractMovieWriter, Path
 
 
 def animate(run: Run, output: str | Path, *, color_by: str = "force", fps: int = 25,
-            every: int = 1, dpi: int = 120, width: float = 8.0) -> Animation:
+            every: int = 1, dpi: int = 120, width: float = 8.0,
+            progress: Callable[[int, int], None] | None = None) -> Animation:
     """Write a movie of ``run`` (read with states) to ``output`` (.mp4 or .gif).
 
     color_by: "force" or "speed" (module docstring); fps: frames per second;
     every: use every n-th saved state; dpi, width [in]: the frame size (the
-    height follows the packing's aspect ratio). Returns an :class:`Animation`.
+    height follows the packing's aspect ratio); progress(frames written, frames)
+    after each frame. Returns an :class:`Animation`.
     """
     if color_by not in COLOR_BY:
         raise InputError(f"--color: expected one of {', '.join(COLOR_BY)}, got {color_by!r}")
@@ -158,6 +161,8 @@ def animate(run: Run, output: str | Path, *, color_by: str = "force", fps: int =
             spins.set_segments(np.stack([centre, tip], axis=1))
             clock.set_text(f"t = {run.time[k] * 1e3:.3f} ms")
             writer.grab_frame()
+            if progress is not None:
+                progress(row + 1, len(frames))
     return Animation(path, len(frames), writer_name, fallback)
 
 

@@ -61,7 +61,8 @@ def save_checkpoint(path: str | Path, config, arrays: dict[str, np.ndarray],
     with atomic_path(target) as tmp:
         with open(tmp, "wb") as handle:
             np.savez(handle, **{f"array/{k}": np.asarray(v) for k, v in arrays.items()}, **meta,
-                     **{"id/config": np.asarray(config.toml), "id/version": np.asarray(__version__)})
+                     **{"id/config": np.asarray(config.toml),
+                        "id/version": np.asarray(__version__)})
     return target
 
 

@@ -106,7 +106,8 @@ def _reference(parent, name):
 def _slab(parent, name, start, count, result):
     """A HyperSlab DataItem: ``count`` values from ``start`` of the shared dataset ``name``."""
     slab = ET.SubElement(parent, "DataItem", ItemType="HyperSlab", Dimensions=_dims(result))
-    select = ET.SubElement(slab, "DataItem", Dimensions=f"3 {len(start)}")  # Format XML: the default
+    # (Format XML is the default)
+    select = ET.SubElement(slab, "DataItem", Dimensions=f"3 {len(start)}")
     select.text = " ".join([_dims(start), _dims((1,) * len(start)), _dims(count)])
     _reference(slab, name)
     return slab
