@@ -82,13 +82,15 @@ class FileSink:
 
 def run_to_file(config, path: str | Path, *, resume: bool = False,
                 progress: Callable[[int, int], None] | None = None,
-                stop: Callable[[TimeLoop], bool] | None = None) -> Run:
+                stop: Callable[[TimeLoop], bool] | None = None,
+                command: str | None = None) -> Run:
     """Run ``config`` into the run file ``path``; returns the run read back without states.
 
     resume: continue from the checkpoint of ``path`` (InputError if there is
     none, or it is of another config or granchan version). progress(step,
     total_steps) after each chunk. stop(loop) -> True stops at that chunk
     boundary as Ctrl-C does (checkpoint, then Interrupted; used by tests).
+    command: the command that resumes, for the interrupt's message.
     """
     path = Path(path)
     loop = prepare(config)
@@ -117,7 +119,7 @@ def run_to_file(config, path: str | Path, *, resume: bool = False,
         if not done:
             raise Interrupted(
                 f"interrupted at step {loop.step} of {r['total_steps']}; checkpoint saved; "
-                f"resume with: granchan run {config.source} -o {path} --resume")
+                "resume with: " + (command or f"granchan run {config.source} -o {path} --resume"))
         energy = stream.energy()
         run = result_of(loop, {}, np.zeros((0, len(loop.packing.sensors))),
                         np.column_stack([energy[t] for t in dem.ENERGY_TERMS]))

@@ -73,12 +73,17 @@ def _pinned_clock(monkeypatch):
 
 
 @pytest.mark.parametrize("overrides", [[], ["solver.integrator=verlet"],
-                                       ["output.contacts=true"]])
+                                       ["output.contacts=true"], ["solver.dt=1e-5"],
+                                       ["solver.dt=1e-5", "solver.integrator=verlet"]])
 def test_a_streamed_run_file_is_the_saved_run_in_memory(tmp_path, overrides):
     config = load_config(text=WIDE, overrides=overrides)
     streamed = run_to_file(config, tmp_path / "streamed.h5")
     memory = simulate(config)
-    assert memory.rebuilds > 0 and streamed.rebuilds == memory.rebuilds
+    assert streamed.status == memory.status
+    if memory.complete:
+        assert memory.rebuilds > 0 and streamed.rebuilds == memory.rebuilds
+    else:  # dt = 1e-5 s: the ledger drifts within a few steps; what was computed is kept
+        assert "ledger" in streamed.message and len(streamed.sensor_time) < 10
     write_run(tmp_path / "memory.h5", config, memory)
     assert_same_file(tmp_path / "streamed.h5", tmp_path / "memory.h5")
     assert not partial_path(tmp_path / "streamed.h5").exists()
@@ -183,3 +188,20 @@ def test_ctrl_c_checkpoints_exits_130_and_the_run_resumes(tmp_path):
     whole = tmp_path / "whole.h5"
     subprocess.run([*command, "-o", str(whole)], env=env, timeout=300, check=True)
     assert_same_file(path, whole)
+
+
+def test_kill_9_leaves_no_file_at_the_output_path(tmp_path):
+    config = tmp_path / "wide.toml"
+    config.write_text(WIDE.replace("duration = 4e-4", "duration = 0.1"))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    path = tmp_path / "run.h5"
+    child = subprocess.Popen([sys.executable, "-m", "granchan", "run", str(config), "-q", "-o",
+                              str(path)], env=env)
+    deadline = time.monotonic() + 120
+    while not partial_path(path).exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    assert child.poll() is None, "the run ended before it could be killed"
+    child.kill()
+    child.wait(timeout=30)
+    assert not path.exists() and not path.with_suffix(".xdmf").exists()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -23,8 +24,12 @@ def run_experiment(config_path: Path, output: Path | None = None, overrides=(),
     """Load, simulate into the run file, return (config, run read back without states, path)."""
     config = load_config(config_path, overrides)
     path = Path(output) if output is not None else config.output_path
+    given = ([f"{k}={v}" for k, v in overrides.items()] if isinstance(overrides, dict)
+             else list(overrides))
+    again = shlex.join(["granchan", "run", str(config_path),
+                        *(a for o in given for a in ("--set", o)), "-o", str(path), "--resume"])
     with step_progress(config.name, show_progress) as progress:
-        result = run_to_file(config, path, resume=resume, progress=progress)
+        result = run_to_file(config, path, resume=resume, progress=progress, command=again)
     return config, result, path
 
 
