@@ -110,3 +110,7 @@ clean-figures:  ## remove the figure images and the run cache (keeps figures/REP
 clean:  ## remove runs and caches (keeps .venv)
 	rm -rf runs .pytest_cache
 	find granchan -name '__pycache__' -type d -prune -exec rm -rf {} +
+
+.PHONY: bench-bigruns
+bench-bigruns: $(STAMP)  ## big runs: peak memory 5 vs 100 frames at 1e6 beads, checkpoint write at 1e5, XDMF size
+	$(PY) benchmarks/bigruns.py

@@ -3,7 +3,7 @@
 A light XML description of the datasets already in the run file (nothing is
 copied). Each dataset is declared once under the Domain, and the frames refer
 to it by name (``Reference="XML"``), with a short HyperSlab per state field,
-so the sidecar is about 1 KB per frame whatever the number of particles:
+so the sidecar is about 1.5 KB per frame whatever the number of particles:
 a temporal collection of one Polyvertex grid per saved state, each
 point a particle, with 2D positions (GeometryType "XY", z = 0) and the point
 attributes radius, mass, material (index into the /particles material_names
