@@ -7,7 +7,8 @@ from pathlib import Path
 import typer
 from rich import box
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                           TimeElapsedColumn, TimeRemainingColumn)
 from rich.table import Table
 
 from granchan.cli._app import app, console, fail, friendly, out
@@ -70,7 +71,8 @@ def sweep_cli(
     3 (a run went unstable) or 1 (a task failed otherwise); 130 on Ctrl-C.
     """
     columns = (TextColumn("[bold]sweep[/]"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("points"), TimeElapsedColumn())
+               TextColumn("points"), TimeElapsedColumn(), TextColumn("ETA"),
+               TimeRemainingColumn())
     with Progress(*columns, console=console, transient=True, disable=quiet) as bar:
         task = bar.add_task("points", total=None)
 
