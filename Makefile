@@ -145,3 +145,7 @@ bench-peak-bias: $(STAMP)  ## bias of the measured-peak estimators at 0.5% white
 	PYTHONPATH=. $(PY) benchmarks/peak_bias.py
 
 wall-friction: $(FIG_DIR)/REPORT.md  ## the bead-wall friction that best reproduces the paper's 1-2-1 energy shares (a REPORT.md section)
+
+.PHONY: bench-bigruns
+bench-bigruns: $(STAMP)  ## big runs: peak memory 5 vs 100 frames at 1e6 beads, checkpoint write at 1e5, XDMF size
+	$(PY) benchmarks/bigruns.py

@@ -94,7 +94,7 @@ class _Batch:
         self.schedule = dem.Schedule(solver.dt, self.total_steps, self.total_steps,
                                      solver.sensor_every, solver.output_every,
                                      (0.5 * self.contacts[0].skin) ** 2, OVERLAP_LIMIT,
-                                     LEDGER_TOLERANCE)
+                                     LEDGER_TOLERANCE, 0, 0)  # rows from 0: whole-run outputs
         sensors = np.asarray(first.sensors)
         self.sensor_slot = np.full(self.n, -1, np.int64)
         self.sensor_slot[sensors] = np.arange(len(sensors))
