@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import sys
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from granchan.analysis import find_peaks
-from granchan.errors import ConfigError, SimulationError
+from granchan.errors import ConfigError, Interrupted, SimulationError
 from granchan.fitting.objective import Outcome
 from granchan.model.config import Config
 from granchan.simulate import simulate
@@ -25,6 +25,11 @@ from granchan.simulate import simulate
 def _simulate_sensors(config: Config):
     result = simulate(config)
     return result.sensor_time, result.sensor_force, result.status, result.message
+
+
+def _ignore_sigint():
+    """Workers leave Ctrl-C to the fit's process, which ends them (SimulationPool)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _outcome(raw) -> Outcome:
@@ -37,7 +42,7 @@ def _outcome(raw) -> Outcome:
 class SimulationPool:
     """Runs batches of configs, in parallel where it helps; counts simulations.
 
-    Locally: a ``concurrent.futures.ProcessPoolExecutor`` with ``workers``
+    Locally: a ``multiprocessing`` pool with ``workers``
     processes (default ``os.cpu_count()``), started on the first batch of two
     or more and kept for the pool's life, since a fit sends many small
     batches. A batch of one, or ``workers == 1``, runs in this process.
@@ -47,6 +52,11 @@ class SimulationPool:
     safe to fork. With ``scheduler`` (a Dask scheduler address or Client) the
     batches go to that cluster through granchan.batch.executor's
     DaskExecutor, the executor layer sweeps use.
+
+    Ctrl-C during a batch ends the local workers at once (no simulation goes
+    on after the fit returns) and raises :class:`~granchan.errors.Interrupted`
+    (exit 130 from the CLI); a fit writes its outputs only at the end, so
+    nothing half-written is left.
     """
 
     def __init__(self, workers: int | None = None, scheduler=None):
@@ -67,9 +77,15 @@ class SimulationPool:
             threaded = any(c.resolved["solver"].get("threads", 1) > 1 for c in configs)
             method = ("fork" if "fork" in multiprocessing.get_all_start_methods()
                       and not threaded and sys.platform != "darwin" else "spawn")
-            self._executor = ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=multiprocessing.get_context(method))
-        return [_outcome(raw) for raw in self._executor.map(_simulate_sensors, configs)]
+            self._executor = multiprocessing.get_context(method).Pool(
+                self.workers, initializer=_ignore_sigint)
+        try:
+            return [_outcome(raw) for raw in self._executor.map(_simulate_sensors, configs,
+                                                                chunksize=1)]
+        except KeyboardInterrupt:
+            self._stop_workers()
+            raise Interrupted("fit interrupted (Ctrl-C): no result was written; run the same "
+                              "command again to start it afresh") from None
 
     __call__ = simulate_batch
 
@@ -86,9 +102,16 @@ class SimulationPool:
             results[outcome.index] = _outcome(outcome.value)
         return results
 
+    def _stop_workers(self):
+        """Ctrl-C: start nothing more, end the workers now, so nothing runs on after return."""
+        executor, self._executor = self._executor, None
+        executor.terminate()
+        executor.join()
+
     def close(self):
         if self._executor is not None:
-            self._executor.shutdown()
+            self._executor.close()
+            self._executor.join()
             self._executor = None
         if self._cluster is not None:
             self._cluster.close()

@@ -1,0 +1,43 @@
+"""The fit's simulation pool: Ctrl-C ends a fit cleanly (granchan.fitting.pool)."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _children(pid: int) -> list[int]:
+    found = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in found.split()]
+
+
+@pytest.mark.skipif(sys.platform == "win32" or subprocess.run(["which", "pgrep"],
+                    capture_output=True).returncode != 0, reason="needs POSIX signals and pgrep")
+def test_ctrl_c_stops_a_fit_and_its_workers(tmp_path):
+    command = [sys.executable, "-m", "granchan", "fit", str(ROOT / "examples/measured-chain.csv"),
+               "--config", str(ROOT / "configs/chain64.toml"),
+               "-p", "contact.axial_damping=3e-3:0:0.05", "--workers", "2",
+               "--profile", "contact.axial_damping:0.001:0.02:40", "-o", str(tmp_path / "f.toml")]
+    fit = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           start_new_session=True, cwd=tmp_path)
+    deadline = time.monotonic() + 120
+    while len(_children(fit.pid)) < 2 and fit.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)  # until the pool's workers run simulations
+    assert fit.poll() is None, fit.communicate()
+    time.sleep(1.0)
+    workers = _children(fit.pid)
+    os.killpg(fit.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
+    _, err = fit.communicate(timeout=60)
+    assert fit.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err, err
+    assert not (tmp_path / "f.toml").exists()
+    time.sleep(0.5)
+    alive = [p for p in workers if os.path.exists(f"/proc/{p}")
+             and "zombie" not in Path(f"/proc/{p}/status").read_text().lower()]
+    assert alive == []
