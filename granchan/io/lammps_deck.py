@@ -198,6 +198,11 @@ def model_differences(config: Config, packing: Packing) -> list[str]:
              "only.",
              "state angles are not tracked by LAMMPS (written as NaN); of the energy terms only "
              "the kinetic ones (translational, rotational) come from LAMMPS, the rest are NaN."]
+    if contact.normal == "thornton":
+        notes.append('contact.normal = "thornton": LAMMPS\'s pair granular has no '
+                     "elastic-plastic normal law, so the deck uses Hertz: above Thornton's "
+                     "yield speed the peaks differ (figures/REPORT.md, elastic-plastic section: "
+                     "4.6% on the 1D chain at 0.55 m/s, far more at 5-10 m/s).")
     if contact.tangential:
         notes.append("LAMMPS's torque arm is R - d_n/2 with the slip rate's arm R; granchan "
                      f'uses R for both (torque_arm = "{contact.torque_arm}" gives '
