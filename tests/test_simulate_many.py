@@ -1,12 +1,13 @@
 """simulate_many (granchan.ensemble): batches of runs that share a packing topology."""
 
+import inspect
 import platform
 import re
 
 import numpy as np
 import pytest
 
-from granchan.kernels import ensemble
+from granchan.kernels import _jit, lane_law
 from granchan.model.config import load_config
 from granchan.ensemble import simulate_many
 from granchan.simulate import simulate
@@ -85,17 +86,38 @@ def test_configs_that_cannot_share_a_kernel_run_alone():
         assert_same_run(simulate(config), member)
 
 
-@pytest.mark.xfail(strict=True, reason="the ensemble law does not vectorize yet: Numba marks "
-                   "a prange body's arguments noalias only when its alias map is empty, and "
-                   "the kernel body still has aliases (docs/kernels.md)")
-def test_the_ensemble_law_compiles_to_packed_sqrt():
+def lane_arguments(function, lanes=8, rows=4):
+    """Arguments of the types granchan.ensemble passes to a kernels.lane_law loop."""
+    made = []
+    for name in inspect.signature(function).parameters:
+        if name in ("lo", "hi", "truncate"):
+            made.append(lanes if name == "hi" else 0)
+        elif name in ("coulomb_total", "exact_arm"):
+            made.append(False)
+        elif name in ("pair_i", "pair_j", "wall_of", "wall_particle"):
+            made.append(np.zeros(rows, np.int64))
+        elif name in ("point", "normal"):
+            made.append(np.zeros((rows, 2)))
+        elif name in ("radius", "rate_dn", "rate_dt", "rate_dc", "rate_wk", "elastic",
+                      "spring", "worst"):
+            made.append(np.ones(max(rows, lanes)))
+        else:
+            made.append(np.zeros((rows, lanes)))
+    return made
+
+
+@pytest.mark.parametrize("loop", ["pairs", "walls"])
+def test_the_ensemble_law_compiles_to_packed_sqrt(loop):
     flags = ""
     if platform.system() == "Linux":
         with open("/proc/cpuinfo") as cpuinfo:
             flags = cpuinfo.read()
     if " avx" not in flags:
         pytest.skip("this CPU has no AVX")
-    simulate_many(configs(MEMBERS[:2], ["solver.duration=1e-6"]))
-    asm = "".join(ensemble.integrate_many.inspect_asm(s)
-                  for s in ensemble.integrate_many.signatures)
-    assert re.search(r"vsqrtpd\s+%[yz]mm", asm)
+    # a fresh compile of the same source and flags (Numba disables inspecting cached code)
+    kernel = getattr(lane_law, loop)
+    fresh = _jit.uncached(kernel)
+    fresh(*lane_arguments(kernel))
+    asm = fresh.inspect_asm(fresh.signatures[0])
+    assert re.search(r"vsqrtpd\s+%[yz]mm", asm)  # packed sqrt: the law runs lanes in vectors
+    assert re.search(r"vdivpd\s+%[yz]mm", asm)

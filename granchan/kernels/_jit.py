@@ -18,6 +18,7 @@ import hashlib
 from pathlib import Path
 
 import numba
+import numba.core.compiler
 from numba.core.registry import CPUDispatcher
 
 POLICY = dict(cache=True, fastmath=False, error_model="numpy", nogil=True)
@@ -50,3 +51,31 @@ def stamp_with_sources(namespace: dict, *modules) -> None:
         cache_file = getattr(getattr(value, "_cache", None), "_cache_file", None)
         if isinstance(value, CPUDispatcher) and hasattr(cache_file, "_source_stamp"):
             cache_file._source_stamp = (cache_file._source_stamp, digest)
+
+
+class _NoAliasCompiler(numba.core.compiler.Compiler):
+    """Numba's standard pipeline with the ``noalias`` flag set (see :func:`jit_noalias`)."""
+
+    def define_pipelines(self):
+        self.state.flags.noalias = True  # a fresh Flags per compilation (dispatcher)
+        return super().define_pipelines()
+
+
+def jit_noalias(function=None, **extra):
+    """:func:`jit` for a kernel whose array arguments never overlap one that it writes.
+
+    Numba marks the data pointers of such a function's arguments LLVM
+    ``noalias`` (as it does for a ``prange`` body it finds alias-free), so
+    LLVM vectorizes its loops without runtime overlap checks. The caller
+    promises that no array it writes shares memory with another argument:
+    a broken promise gives wrong numbers, not an error.
+    """
+    return jit(function, pipeline_class=_NoAliasCompiler, **extra)
+
+
+def uncached(kernel):
+    """A fresh, uncached dispatcher of ``kernel``'s source with its options and pipeline,
+    for inspecting its machine code (Numba disables ``inspect_asm`` for cached code)."""
+    options = {**kernel.targetoptions, "cache": False}
+    options.pop("nopython", None)  # (njit sets it)
+    return numba.njit(kernel.py_func, pipeline_class=kernel._compiler.pipeline_class, **options)

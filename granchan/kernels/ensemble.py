@@ -34,7 +34,7 @@ from collections import namedtuple
 import numpy as np
 from numba import prange
 
-from granchan.kernels import _jit, dem, lanes, law
+from granchan.kernels import _jit, dem, lane_law, lanes, law
 from granchan.kernels._jit import jit
 
 RUNNING = lanes.RUNNING
@@ -58,34 +58,6 @@ LaneOutputs = namedtuple("LaneOutputs", ["sensor_force", "energy", "position_x",
 # Per lane: status (B,) int64 (RUNNING or a dem code), stopped (B,) int64 the
 # step it stopped at, deepest (B,) the largest overlap / R sampled so far
 Lanes = namedtuple("Lanes", ["status", "stopped", "deepest"])
-
-
-@jit(forceinline=True)
-def _pair(dx, dy, rvx, rvy, omega_i, omega_j, slip, radius_i, radius_j, hertz, k_coef, cn_coef,
-          ct_coef, mu, coulomb_total, exact_arm, truncate):
-    """law.pair_law for one lane, branch-free; touch as 1.0/0.0, truncate an int.
-
-    A thin wrapper that LLVM inlines (``forceinline``): called rather than
-    inlined by Numba, it leaves the lane loop free of the tuple and bool
-    copies that would keep Numba from marking the kernel's arrays noalias.
-    """
-    # Hertz only (granchan.simulate.ensemble_supported): no history, d_y = inf
-    r = law.pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, 0.0, radius_i, radius_j, hertz,
-                     k_coef, cn_coef, ct_coef, mu, math.inf, 0.0, 0.0, 0.0, coulomb_total,
-                     exact_arm, truncate != 0, True)
-    return (1.0 if r[0] else 0.0, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10],
-            r[11], r[12], r[13], r[14])
-
-
-@jit(forceinline=True)
-def _wall(x, y, vx, vy, omega, slip, radius, point_x, point_y, normal_x, normal_y, hertz,
-          k_coef, cn_coef, ct_coef, mu, coulomb_total, exact_arm, truncate):
-    """law.wall_law for one lane, as :func:`_pair`."""
-    r = law.wall_law(x, y, vx, vy, omega, slip, 0.0, radius, point_x, point_y, normal_x,
-                     normal_y, hertz, k_coef, cn_coef, ct_coef, mu, math.inf, 0.0, 0.0, 0.0,
-                     coulomb_total, exact_arm, truncate != 0, True)
-    return (1.0 if r[0] else 0.0, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10],
-            r[11], r[12], r[13], r[14])
 
 
 def new_fields(n, n_pairs, n_wall, width):
@@ -130,169 +102,23 @@ def new_probe(n_pairs, n_sensors, width):
 
 
 @jit(inline="always")
-def _skip(lo, hi, c, slip, dslip, force_x, truncate):
-    """Contact c is open in every lane: what the law gives an open contact, without it."""
-    for b in range(lo, hi):
-        old = slip[c, b]
-        reset = 0.0 if old != 0.0 else old
-        slip[c, b] = reset if truncate != 0 else old
-        dslip[c, b] = 0.0
-        force_x[c, b] = 0.0
-
-
-@jit(inline="always")
 def _pairs(lo, hi, src, dst, rows, topology, options, truncate, probe):
     """Every pair contact's law for lanes lo:hi, added to dst and the probe sums."""
-    x = src[0]
-    y = src[1]
-    vx = src[2]
-    vy = src[3]
-    omega = src[5]
-    slip = src[6]
-    ledger = src[8]
-    dvx = dst[2]
-    dvy = dst[3]
-    domega = dst[5]
-    dslip = dst[6]
-    hertz = rows[0]
-    k_coef = rows[1]
-    cn_coef = rows[2]
-    ct_coef = rows[3]
-    mu = rows[4]
-    pair_i = topology.pair_i
-    pair_j = topology.pair_j
-    radius = topology.radius
-    coulomb_total = options[0]
-    exact_arm = options[1]
-    rate_dn = probe[0]
-    rate_dt = probe[1]
-    rate_dc = probe[2]
-    rate_wk = probe[3]
-    elastic = probe[4]
-    spring = probe[5]
-    worst = probe[6]
-    pair_fx = probe[9]
-    for c in range(pair_i.shape[0]):
-        i = pair_i[c]
-        j = pair_j[c]
-        radius_i = radius[i]
-        radius_j = radius[j]
-        smaller = min(radius_i, radius_j)
-        reach = radius_i + radius_j
-        touching = 0  # in any lane (the scalar kernel's test; NaN counts as touching)
-        for b in range(lo, hi):
-            dx = x[j, b] - x[i, b]
-            dy = y[j, b] - y[i, b]
-            if not dx * dx + dy * dy >= reach * reach:
-                touching = 1
-        if touching == 0:
-            _skip(lo, hi, c, slip, dslip, pair_fx, truncate)
-            continue
-        for b in range(lo, hi):
-            old = slip[c, b]
-            touch, overlap, fx, fy, torque_i, torque_j, new, slip_rate, booked, r_dn, r_dt, \
-                r_dc, r_wk, pe, es = _pair(
-                    x[j, b] - x[i, b], y[j, b] - y[i, b], vx[i, b] - vx[j, b],
-                    vy[i, b] - vy[j, b], omega[i, b], omega[j, b], old, radius_i, radius_j,
-                    hertz[c, b], k_coef[c, b], cn_coef[c, b], ct_coef[c, b], mu[c, b],
-                    coulomb_total, exact_arm, truncate)
-            # (stores without branches: an opened contact's slip is reset at step
-            # start, a -0.0 kept as the scalar kernel keeps it; booked is 0 unless
-            # truncating, and adding 0 changes no sum)
-            reset = 0.0 if old != 0.0 else old
-            truncated = new if touch != 0.0 else reset
-            slip[c, b] = truncated if truncate != 0 else old
-            ledger[dem.FRICTION_LOSS, b] += booked
-            dslip[c, b] = slip_rate
-            rate_dn[b] += r_dn
-            rate_dt[b] += r_dt
-            rate_dc[b] += r_dc
-            rate_wk[b] += r_wk
-            elastic[b] += pe
-            spring[b] += es
-            dvx[i, b] -= fx
-            dvy[i, b] -= fy
-            dvx[j, b] += fx
-            dvy[j, b] += fy
-            domega[i, b] -= torque_i
-            domega[j, b] -= torque_j
-            ratio = overlap / smaller
-            worst[b] = ratio if ratio > worst[b] else worst[b]
-            pair_fx[c, b] = fx
+    lane_law.pairs(lo, hi, topology.pair_i, topology.pair_j, topology.radius, options[0],
+                   options[1], truncate, src[0], src[1], src[2], src[3], src[5], src[6],
+                   src[8], dst[2], dst[3], dst[5], dst[6], rows[0], rows[1], rows[2], rows[3],
+                   rows[4], probe[0], probe[1], probe[2], probe[3], probe[4], probe[5],
+                   probe[6], probe[9])
 
 
 @jit(inline="always")
 def _walls(lo, hi, src, dst, rows, topology, options, truncate, probe):
     """Every wall contact's law for lanes lo:hi, added to dst and the probe sums."""
-    x = src[0]
-    y = src[1]
-    vx = src[2]
-    vy = src[3]
-    omega = src[5]
-    slip = src[7]
-    ledger = src[8]
-    dvx = dst[2]
-    dvy = dst[3]
-    domega = dst[5]
-    dslip = dst[7]
-    hertz = rows[0]
-    k_coef = rows[1]
-    cn_coef = rows[2]
-    ct_coef = rows[3]
-    mu = rows[4]
-    wall_of = topology.wall_of
-    wall_particle = topology.wall_particle
-    radius = topology.radius
-    point = topology.wall_point
-    normal = topology.wall_normal
-    coulomb_total = options[0]
-    exact_arm = options[1]
-    rate_dn = probe[0]
-    rate_dt = probe[1]
-    rate_dc = probe[2]
-    rate_wk = probe[3]
-    elastic = probe[4]
-    spring = probe[5]
-    worst = probe[6]
-    for q in range(wall_of.shape[0]):
-        i = wall_particle[q]
-        w = wall_of[q]
-        radius_i = radius[i]
-        point_x = point[w, 0]
-        point_y = point[w, 1]
-        normal_x = normal[w, 0]
-        normal_y = normal[w, 1]
-        touching = 0
-        for b in range(lo, hi):
-            dist = (x[i, b] - point_x) * normal_x + (y[i, b] - point_y) * normal_y
-            if not radius_i - dist <= 0.0:
-                touching = 1
-        if touching == 0:
-            _skip(lo, hi, q, slip, dslip, dslip, truncate)
-            continue
-        for b in range(lo, hi):
-            old = slip[q, b]
-            touch, overlap, fx, fy, torque, _, new, slip_rate, booked, r_dn, r_dt, r_dc, \
-                r_wk, pe, es = _wall(
-                    x[i, b], y[i, b], vx[i, b], vy[i, b], omega[i, b], old, radius_i, point_x,
-                    point_y, normal_x, normal_y, hertz[q, b], k_coef[q, b], cn_coef[q, b],
-                    ct_coef[q, b], mu[q, b], coulomb_total, exact_arm, truncate)
-            reset = 0.0 if old != 0.0 else old
-            truncated = new if touch != 0.0 else reset
-            slip[q, b] = truncated if truncate != 0 else old
-            ledger[dem.FRICTION_LOSS, b] += booked
-            dslip[q, b] = slip_rate
-            rate_dn[b] += r_dn
-            rate_dt[b] += r_dt
-            rate_dc[b] += r_dc
-            rate_wk[b] += r_wk
-            elastic[b] += pe
-            spring[b] += es
-            dvx[i, b] -= fx
-            dvy[i, b] -= fy
-            domega[i, b] -= torque
-            ratio = overlap / radius_i
-            worst[b] = ratio if ratio > worst[b] else worst[b]
+    lane_law.walls(lo, hi, topology.wall_of, topology.wall_particle, topology.radius,
+                   topology.wall_point, topology.wall_normal, options[0], options[1],
+                   truncate, src[0], src[1], src[2], src[3], src[5], src[7], src[8], dst[2],
+                   dst[3], dst[5], dst[7], rows[0], rows[1], rows[2], rows[3], rows[4],
+                   probe[0], probe[1], probe[2], probe[3], probe[4], probe[5], probe[6])
 
 
 @jit(inline="always")
@@ -391,4 +217,4 @@ def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, start, acc,
 
 
 # this kernel compiles in dem's, lanes' and law's: its cache must follow those files
-_jit.stamp_with_sources(globals(), dem, lanes, law, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), dem, lane_law, lanes, law, _jit, sys.modules[__name__])

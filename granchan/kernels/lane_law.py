@@ -1,0 +1,176 @@
+"""The ensemble kernel's contact loops: the law for every candidate contact and lane.
+
+Each loop is its own (non-parallel) kernel whose arguments are the single
+field, coefficient and sum arrays, (rows, B) with the lane index last, and
+which Numba compiles with its ``noalias`` flag (:func:`_jit.jit_noalias`):
+every array it writes is a separate allocation of the batch
+(granchan.ensemble), so LLVM may vectorize the lane loop (packed sqrt,
+divide, FMA, min/max) without overlap checks. Nothing in a loop body aliases:
+the per-contact scalars (indices, radii, wall geometry) are hoisted out of
+the counted loop over lanes, and the law is called per lane with scalars.
+
+Each lane does exactly what the scalar kernel does for its contact (the
+same law with ``branch_free``, the same order of sums), so the numbers are
+the single run's bit for bit. A contact open in every lane is skipped (as
+the scalar kernel skips an open contact); otherwise every lane runs the law,
+which gives exact zeros for a lane where the contact is open.
+"""
+
+import math
+import sys
+
+import numpy as np
+
+from granchan.kernels import _jit, dem, law
+from granchan.kernels._jit import jit, jit_noalias
+
+
+@jit(forceinline=True)
+def _pair(dx, dy, rvx, rvy, omega_i, omega_j, slip, radius_i, radius_j, hertz, k_coef, cn_coef,
+          ct_coef, mu, coulomb_total, exact_arm, truncate):
+    """law.pair_law for one lane, branch-free; touch as 1.0/0.0, truncate an int."""
+    # Hertz only (granchan.simulate.ensemble_supported): no history, d_y = inf
+    r = law.pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, 0.0, radius_i, radius_j, hertz,
+                     k_coef, cn_coef, ct_coef, mu, math.inf, 0.0, 0.0, 0.0, coulomb_total,
+                     exact_arm, truncate != 0, True)
+    return (1.0 if r[0] else 0.0, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10],
+            r[11], r[12], r[13], r[14])
+
+
+@jit(forceinline=True)
+def _wall(x, y, vx, vy, omega, slip, radius, point_x, point_y, normal_x, normal_y, hertz,
+          k_coef, cn_coef, ct_coef, mu, coulomb_total, exact_arm, truncate):
+    """law.wall_law for one lane, as :func:`_pair`."""
+    r = law.wall_law(x, y, vx, vy, omega, slip, 0.0, radius, point_x, point_y, normal_x,
+                     normal_y, hertz, k_coef, cn_coef, ct_coef, mu, math.inf, 0.0, 0.0, 0.0,
+                     coulomb_total, exact_arm, truncate != 0, True)
+    return (1.0 if r[0] else 0.0, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10],
+            r[11], r[12], r[13], r[14])
+
+
+@jit(inline="always")
+def _lanes(lo, hi):
+    """lo, hi as unsigned lane indices: Numba wraps negative signed indices around, and
+    that select in every address keeps LLVM from proving the lane loop's stores apart."""
+    return np.uint64(lo), np.uint64(hi)
+
+
+@jit(inline="always")
+def _skip(lo, hi, c, slip, dslip, truncate):
+    """Contact c is open in every lane: what the law gives an open contact, without it."""
+    first, end = _lanes(lo, hi)
+    for b in range(first, end):
+        old = slip[c, b]
+        reset = 0.0 if old != 0.0 else old
+        slip[c, b] = reset if truncate != 0 else old
+        dslip[c, b] = 0.0
+
+
+# the loop bodies below write one line per output array (longer than 80 lines:
+# a helper taking arrays would count references per call, docs/kernels.md)
+@jit_noalias
+def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x, y, vx, vy,
+          omega, slip, ledger, dvx, dvy, domega, dslip, hertz, k_coef, cn_coef, ct_coef, mu,
+          rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst, pair_fx):
+    """Every pair contact's law for lanes lo:hi, added to the derivatives and sums.
+
+    x ... omega (N, B), slip, dslip (P, B), ledger (4, B): the source state and
+    its derivative; hertz ... mu (P, B): the coefficient rows; rate_dn ...
+    worst (B,): the evaluation's sums; pair_fx (P, B): each pair's x-force.
+    """
+    first, end = _lanes(lo, hi)
+    for c in range(pair_i.shape[0]):
+        i = pair_i[c]
+        j = pair_j[c]
+        radius_i = radius[i]
+        radius_j = radius[j]
+        smaller = min(radius_i, radius_j)
+        reach = radius_i + radius_j
+        touching = 0  # in any lane (the scalar kernel's test; NaN counts as touching)
+        for b in range(first, end):
+            dx = x[j, b] - x[i, b]
+            dy = y[j, b] - y[i, b]
+            touching |= 0 if dx * dx + dy * dy >= reach * reach else 1
+        if touching == 0:
+            _skip(lo, hi, c, slip, dslip, truncate)
+            for b in range(first, end):
+                pair_fx[c, b] = 0.0
+            continue
+        for b in range(first, end):
+            old = slip[c, b]
+            r = _pair(x[j, b] - x[i, b], y[j, b] - y[i, b], vx[i, b] - vx[j, b],
+                      vy[i, b] - vy[j, b], omega[i, b], omega[j, b], old, radius_i, radius_j,
+                      hertz[c, b], k_coef[c, b], cn_coef[c, b], ct_coef[c, b], mu[c, b],
+                      coulomb_total, exact_arm, truncate)
+            # (stores without branches: an opened contact's slip is reset at step
+            # start, a -0.0 kept as the scalar kernel keeps it; booked is 0 unless
+            # truncating, and adding 0 changes no sum)
+            reset = 0.0 if old != 0.0 else old
+            truncated = r[6] if r[0] != 0.0 else reset
+            slip[c, b] = truncated if truncate != 0 else old
+            ledger[dem.FRICTION_LOSS, b] += r[8]
+            dslip[c, b] = r[7]
+            rate_dn[b] += r[9]
+            rate_dt[b] += r[10]
+            rate_dc[b] += r[11]
+            rate_wk[b] += r[12]
+            elastic[b] += r[13]
+            spring[b] += r[14]
+            dvx[i, b] -= r[2]
+            dvy[i, b] -= r[3]
+            dvx[j, b] += r[2]
+            dvy[j, b] += r[3]
+            domega[i, b] -= r[4]
+            domega[j, b] -= r[5]
+            ratio = r[1] / smaller
+            worst[b] = ratio if ratio > worst[b] else worst[b]
+            pair_fx[c, b] = r[2]
+
+
+@jit_noalias
+def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, exact_arm,
+          truncate, x, y, vx, vy, omega, slip, ledger, dvx, dvy, domega, dslip, hertz, k_coef,
+          cn_coef, ct_coef, mu, rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst):
+    """Every wall contact's law for lanes lo:hi, as :func:`pairs` (slip, dslip (Q, B))."""
+    first, end = _lanes(lo, hi)
+    for q in range(wall_of.shape[0]):
+        i = wall_particle[q]
+        w = wall_of[q]
+        radius_i = radius[i]
+        point_x = point[w, 0]
+        point_y = point[w, 1]
+        normal_x = normal[w, 0]
+        normal_y = normal[w, 1]
+        touching = 0
+        for b in range(first, end):
+            dist = (x[i, b] - point_x) * normal_x + (y[i, b] - point_y) * normal_y
+            touching |= 0 if radius_i - dist <= 0.0 else 1
+        if touching == 0:
+            _skip(lo, hi, q, slip, dslip, truncate)
+            continue
+        for b in range(first, end):
+            old = slip[q, b]
+            r = _wall(x[i, b], y[i, b], vx[i, b], vy[i, b], omega[i, b], old, radius_i,
+                      point_x, point_y, normal_x, normal_y, hertz[q, b], k_coef[q, b],
+                      cn_coef[q, b], ct_coef[q, b], mu[q, b], coulomb_total, exact_arm,
+                      truncate)
+            reset = 0.0 if old != 0.0 else old
+            truncated = r[6] if r[0] != 0.0 else reset
+            slip[q, b] = truncated if truncate != 0 else old
+            ledger[dem.FRICTION_LOSS, b] += r[8]
+            dslip[q, b] = r[7]
+            rate_dn[b] += r[9]
+            rate_dt[b] += r[10]
+            rate_dc[b] += r[11]
+            rate_wk[b] += r[12]
+            elastic[b] += r[13]
+            spring[b] += r[14]
+            dvx[i, b] -= r[2]
+            dvy[i, b] -= r[3]
+            domega[i, b] -= r[4]
+            ratio = r[1] / radius_i
+            worst[b] = ratio if ratio > worst[b] else worst[b]
+
+
+# these kernels compile in dem's and law's: their cache must follow those files
+_jit.stamp_with_sources(globals(), dem, law, _jit, sys.modules[__name__])
