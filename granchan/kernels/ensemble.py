@@ -66,28 +66,6 @@ def new_fields(n, n_pairs, n_wall, width):
                   np.zeros((n_wall, width)), np.zeros((4, width)))
 
 
-@jit(inline="always")
-def _clear(lo, hi, dst, src, n):
-    """deriv of positions/angles = velocities/spins; force sums to 0."""
-    dx = dst[0]
-    dy = dst[1]
-    dvx = dst[2]
-    dvy = dst[3]
-    dangle = dst[4]
-    domega = dst[5]
-    vx = src[2]
-    vy = src[3]
-    omega = src[5]
-    for p in range(n):
-        for b in range(lo, hi):
-            dx[p, b] = vx[p, b]
-            dy[p, b] = vy[p, b]
-            dvx[p, b] = 0.0
-            dvy[p, b] = 0.0
-            dangle[p, b] = omega[p, b]
-            domega[p, b] = 0.0
-
-
 # Per-lane sums of one evaluation, each (B,): the four ledger rates, PE, E_s,
 # the largest overlap / R; front, back (S, B) sensor sums; pair_fx (P, B) the
 # pairs' x-forces (for the sensors)
@@ -124,8 +102,7 @@ def _walls(lo, hi, src, dst, rows, topology, options, truncate, probe):
 @jit(inline="always")
 def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncate, probe):
     """:func:`dem.evaluate` for lanes lo:hi (sensor sums: :func:`lanes.sensors`)."""
-    n = topology.radius.shape[0]
-    _clear(lo, hi, dst, src, n)
+    lanes.clear(lo, hi, dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], src[2], src[3], src[5])
     rate_dn = probe[0]
     rate_dt = probe[1]
     rate_dc = probe[2]
@@ -143,17 +120,8 @@ def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncat
         worst[b] = 0.0
     _pairs(lo, hi, src, dst, pair_rows, topology, options, truncate, probe)
     _walls(lo, hi, src, dst, wall_rows, topology, options, truncate, probe)
-    mass = topology.mass
-    inertia = topology.inertia
-    dvx = dst[2]
-    dvy = dst[3]
-    domega = dst[5]
+    lanes.accelerations(lo, hi, dst[2], dst[3], dst[5], topology.mass, topology.inertia)
     dledger = dst[8]
-    for p in range(n):
-        for b in range(lo, hi):
-            dvx[p, b] /= mass[p]
-            dvy[p, b] /= mass[p]
-            domega[p, b] /= inertia[p]
     for b in range(lo, hi):
         dledger[0, b] = rate_dn[b]
         dledger[1, b] = rate_dt[b]

@@ -19,9 +19,7 @@ which gives exact zeros for a lane where the contact is open.
 import math
 import sys
 
-import numpy as np
-
-from granchan.kernels import _jit, dem, law
+from granchan.kernels import _jit, dem, lanes, law
 from granchan.kernels._jit import jit, jit_noalias
 
 
@@ -49,16 +47,9 @@ def _wall(x, y, vx, vy, omega, slip, radius, point_x, point_y, normal_x, normal_
 
 
 @jit(inline="always")
-def _lanes(lo, hi):
-    """lo, hi as unsigned lane indices: Numba wraps negative signed indices around, and
-    that select in every address keeps LLVM from proving the lane loop's stores apart."""
-    return np.uint64(lo), np.uint64(hi)
-
-
-@jit(inline="always")
 def _skip(lo, hi, c, slip, dslip, truncate):
     """Contact c is open in every lane: what the law gives an open contact, without it."""
-    first, end = _lanes(lo, hi)
+    first, end = lanes.unsigned(lo, hi)
     for b in range(first, end):
         old = slip[c, b]
         reset = 0.0 if old != 0.0 else old
@@ -78,7 +69,7 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
     its derivative; hertz ... mu (P, B): the coefficient rows; rate_dn ...
     worst (B,): the evaluation's sums; pair_fx (P, B): each pair's x-force.
     """
-    first, end = _lanes(lo, hi)
+    first, end = lanes.unsigned(lo, hi)
     for c in range(pair_i.shape[0]):
         i = pair_i[c]
         j = pair_j[c]
@@ -132,7 +123,7 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
           truncate, x, y, vx, vy, omega, slip, ledger, dvx, dvy, domega, dslip, hertz, k_coef,
           cn_coef, ct_coef, mu, rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst):
     """Every wall contact's law for lanes lo:hi, as :func:`pairs` (slip, dslip (Q, B))."""
-    first, end = _lanes(lo, hi)
+    first, end = lanes.unsigned(lo, hi)
     for q in range(wall_of.shape[0]):
         i = wall_particle[q]
         w = wall_of[q]
@@ -172,5 +163,5 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
             worst[b] = ratio if ratio > worst[b] else worst[b]
 
 
-# these kernels compile in dem's and law's: their cache must follow those files
-_jit.stamp_with_sources(globals(), dem, law, _jit, sys.modules[__name__])
+# these kernels compile in dem's, lanes' and law's: their cache must follow those files
+_jit.stamp_with_sources(globals(), dem, lanes, law, _jit, sys.modules[__name__])

@@ -8,8 +8,10 @@ are (rows, B), the lane index last.
 
 import math
 
+import numpy as np
+
 from granchan.kernels import dem
-from granchan.kernels._jit import jit
+from granchan.kernels._jit import jit, jit_noalias
 
 RUNNING = -1  # a lane's status while it runs; else a dem status code
 
@@ -151,25 +153,59 @@ def sensors(lo, hi, topology, probe):
 @jit(inline="always")
 def combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
     """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's."""
+    for f in range(9):
+        combine_block(lo, hi, stage_index, state[f], k_stage[f], start[f], acc[f], stage[f], dt)
+
+
+@jit_noalias
+def combine_block(lo, hi, stage_index, y, k, y0, total, ys, dt):
+    """:func:`combine` for one field block (five separate (rows, B) arrays)."""
     half = 0.5 * dt
     sixth = dt / 6.0
-    for f in range(9):
-        y = state[f]
-        k = k_stage[f]
-        y0 = start[f]
-        total = acc[f]
-        ys = stage[f]
-        for r in range(y.shape[0]):
-            if stage_index == 0:
-                for b in range(lo, hi):
-                    y0[r, b] = y[r, b]
-                    total[r, b] = k[r, b]
-                    ys[r, b] = y0[r, b] + half * k[r, b]
-            elif stage_index == 3:
-                for b in range(lo, hi):
-                    y[r, b] = y0[r, b] + sixth * (total[r, b] + k[r, b])
-            else:
-                h = half if stage_index == 1 else dt
-                for b in range(lo, hi):
-                    total[r, b] += 2.0 * k[r, b]
-                    ys[r, b] = y0[r, b] + h * k[r, b]
+    first, end = unsigned(lo, hi)
+    h = half if stage_index == 1 else dt
+    for r in range(y.shape[0]):
+        if stage_index == 0:
+            for b in range(first, end):
+                y0[r, b] = y[r, b]
+                total[r, b] = k[r, b]
+                ys[r, b] = y0[r, b] + half * k[r, b]
+        elif stage_index == 3:
+            for b in range(first, end):
+                y[r, b] = y0[r, b] + sixth * (total[r, b] + k[r, b])
+        else:
+            for b in range(first, end):
+                total[r, b] += 2.0 * k[r, b]
+                ys[r, b] = y0[r, b] + h * k[r, b]
+
+
+@jit_noalias
+def clear(lo, hi, dx, dy, dvx, dvy, dangle, domega, vx, vy, omega):
+    """Start of an evaluation: deriv of positions/angles = velocities/spins; forces 0."""
+    first, end = unsigned(lo, hi)
+    for p in range(dx.shape[0]):
+        for b in range(first, end):
+            dx[p, b] = vx[p, b]
+            dy[p, b] = vy[p, b]
+            dvx[p, b] = 0.0
+            dvy[p, b] = 0.0
+            dangle[p, b] = omega[p, b]
+            domega[p, b] = 0.0
+
+
+@jit_noalias
+def accelerations(lo, hi, dvx, dvy, domega, mass, inertia):
+    """End of an evaluation: force and torque sums to accelerations."""
+    first, end = unsigned(lo, hi)
+    for p in range(dvx.shape[0]):
+        for b in range(first, end):
+            dvx[p, b] /= mass[p]
+            dvy[p, b] /= mass[p]
+            domega[p, b] /= inertia[p]
+
+
+@jit(inline="always")
+def unsigned(lo, hi):
+    """lo, hi as unsigned lane indices: Numba wraps negative signed indices around, and
+    that select in every address keeps LLVM from proving a lane loop's stores apart."""
+    return np.uint64(lo), np.uint64(hi)
