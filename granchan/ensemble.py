@@ -103,9 +103,10 @@ class _Batch:
         n_samples = self.total_steps // solver.sensor_every + 1
         n_states = self.total_steps // solver.output_every + 1
         self.outputs = ensemble.LaneOutputs(
-            np.zeros((n_samples, self.n_sensors, width)),
-            np.zeros((n_samples, dem.N_ENERGY, width)),
-            *(np.zeros((n_states, n, width)) for _ in range(6)), np.zeros(width))
+            np.zeros((width, n_samples, self.n_sensors)),
+            np.zeros((width, n_samples, dem.N_ENERGY)), np.zeros((width, n_states, n, 2)),
+            np.zeros((width, n_states, n, 2)), np.zeros((width, n_states, n)),
+            np.zeros((width, n_states, n)), np.zeros(width))
         self.lanes = ensemble.Lanes(np.full(width, ensemble.RUNNING, np.int64),
                                     np.zeros(width, np.int64), np.zeros(width))
         self.pair_keys = self.wall_keys = np.empty(0, np.int64)
@@ -204,11 +205,8 @@ class _Batch:
         status = int(self.lanes.status[b])
         status, step = (dem.DONE, self.total_steps) if status == ensemble.RUNNING else \
             (status, int(self.lanes.stopped[b]))
-        lane = dem.Outputs(np.ascontiguousarray(out.sensor_force[:, :, b]),
-                           np.ascontiguousarray(out.energy[:, :, b]),
-                           np.stack([out.position_x[:, :, b], out.position_y[:, :, b]], -1),
-                           np.stack([out.velocity_x[:, :, b], out.velocity_y[:, :, b]], -1),
-                           out.angle[:, :, b].copy(), out.omega[:, :, b].copy(),
+        lane = dem.Outputs(out.sensor_force[b], out.energy[b], out.position[b],
+                           out.velocity[b], out.angle[b], out.omega[b],
                            out.initial_energy[b:b + 1])
         threads = max(1, min(config.solver.threads, numba.config.NUMBA_NUM_THREADS))
         return run_result(self.packings[b], config, status, step, lane,

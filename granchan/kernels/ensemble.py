@@ -50,11 +50,11 @@ LawRows = namedtuple("LawRows", ["hertz", "k_coef", "cn_coef", "ct_coef", "mu"])
 Topology = namedtuple("Topology", ["pair_i", "pair_j", "wall_of", "wall_particle", "radius",
                                    "mass", "inertia", "wall_point", "wall_normal",
                                    "sensor_slot", "x0"])
-# Per lane: sensor_force (Ts, S, B), energy (Ts, N_ENERGY, B), position_x,
-# position_y, velocity_x, velocity_y, angle, omega (T, N, B), initial_energy (B,)
-LaneOutputs = namedtuple("LaneOutputs", ["sensor_force", "energy", "position_x",
-                                         "position_y", "velocity_x", "velocity_y", "angle",
-                                         "omega", "initial_energy"])
+# Per lane, the lane index first (each lane's block is the single run's array):
+# sensor_force (B, Ts, S), energy (B, Ts, N_ENERGY), position, velocity
+# (B, T, N, 2), angle, omega (B, T, N), initial_energy (B,)
+LaneOutputs = namedtuple("LaneOutputs", ["sensor_force", "energy", "position", "velocity",
+                                         "angle", "omega", "initial_energy"])
 # Per lane: status (B,) int64 (RUNNING or a dem code), stopped (B,) int64 the
 # step it stopped at, deepest (B,) the largest overlap / R sampled so far
 Lanes = namedtuple("Lanes", ["status", "stopped", "deepest"])

@@ -49,19 +49,19 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
             deepest[b] = max(deepest[b], worst[b])
             row = step // schedule.sensor_every
             for s in range(front.shape[0]):
-                sensor_force[row, s, b] = 0.5 * (abs(front[s, b]) + abs(back[s, b]))
+                sensor_force[b, row, s] = 0.5 * (abs(front[s, b]) + abs(back[s, b]))
             kinetic = 0.0
             rotation = 0.0
             for p in range(mass.shape[0]):
                 kinetic += 0.5 * mass[p] * (vx[p, b] * vx[p, b] + vy[p, b] * vy[p, b])
                 rotation += 0.5 * inertia[p] * omega[p, b] * omega[p, b]
-            energy_out[row, 0, b] = kinetic
-            energy_out[row, 1, b] = rotation
-            energy_out[row, 2, b] = elastic[b]
-            energy_out[row, 3, b] = spring[b]
+            energy_out[b, row, 0] = kinetic
+            energy_out[b, row, 1] = rotation
+            energy_out[b, row, 2] = elastic[b]
+            energy_out[b, row, 3] = spring[b]
             for k in range(4):
-                energy_out[row, 4 + k, b] = ledger[k, b]
-            total = dem.ledger_total(energy_out[row, :, b])
+                energy_out[b, row, 4 + k] = ledger[k, b]
+            total = dem.ledger_total(energy_out[b, row])
             if step == 0:
                 initial_energy[b] = total
             code = dem.DONE
@@ -84,25 +84,24 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
 
 @jit(inline="always")
 def write_state(b, row, state, outputs):
+    """Lane b's state into its saved-state row (outputs are lane-first, so contiguous)."""
     x = state[0]
     y = state[1]
     vx = state[2]
     vy = state[3]
     angle = state[4]
     omega = state[5]
-    out_x = outputs.position_x
-    out_y = outputs.position_y
-    out_vx = outputs.velocity_x
-    out_vy = outputs.velocity_y
+    position = outputs.position
+    velocity = outputs.velocity
     out_angle = outputs.angle
     out_omega = outputs.omega
     for p in range(x.shape[0]):
-        out_x[row, p, b] = x[p, b]
-        out_y[row, p, b] = y[p, b]
-        out_vx[row, p, b] = vx[p, b]
-        out_vy[row, p, b] = vy[p, b]
-        out_angle[row, p, b] = angle[p, b]
-        out_omega[row, p, b] = omega[p, b]
+        position[b, row, p, 0] = x[p, b]
+        position[b, row, p, 1] = y[p, b]
+        velocity[b, row, p, 0] = vx[p, b]
+        velocity[b, row, p, 1] = vy[p, b]
+        out_angle[b, row, p] = angle[p, b]
+        out_omega[b, row, p] = omega[p, b]
 
 
 @jit(inline="always")
