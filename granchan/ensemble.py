@@ -169,7 +169,7 @@ class _Batch:
         self.wall_rows = ensemble.LawRows(*(np.ascontiguousarray(r) for r in wall_rows))
         self.state = self.state._replace(pair_slip=pair_slip, wall_slip=wall_slip)
         self.scratch = [ensemble.new_fields(n, len(pair_keys), len(wall_keys), width)
-                        for _ in range(4)]
+                        for _ in range(3)]
         self.probe = ensemble.new_probe(len(pair_keys), self.n_sensors, width)
         self.topology = ensemble.Topology(pair_i, pair_j, wall_of, wall_particle, first.radius,
                                           first.mass, first.inertia, first.wall_point,

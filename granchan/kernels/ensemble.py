@@ -130,7 +130,7 @@ def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncat
 
 
 @jit(inline="always")
-def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, start, acc, stage, pair_rows,
+def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_rows,
                wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
                lane_state, probe):
     """rk4.integrate for chunk k, lanes lo:hi: sets chunk_status[k] (DONE or REBUILD),
@@ -146,8 +146,10 @@ def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, start, acc, stage,
             chunk_status[k] = dem.REBUILD
             return step
         for stage_index in range(4):
+            # stage 0's derivative goes straight into the RK4 sum acc
             source = state if stage_index == 0 else stage
-            _evaluate(lo, hi, source, k_stage, pair_rows, wall_rows, topology, options,
+            target = acc if stage_index == 0 else k_stage
+            _evaluate(lo, hi, source, target, pair_rows, wall_rows, topology, options,
                       1 if stage_index == 0 else 0, probe)
             if stage_index == 0:
                 if step % schedule.sensor_every == 0:
@@ -157,17 +159,17 @@ def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, start, acc, stage,
                 if running == 0 or at_end:
                     chunk_status[k] = dem.DONE
                     return step
-            lanes.combine(lo, hi, stage_index, state, k_stage, start, acc, stage, schedule.dt)
+            lanes.combine(lo, hi, stage_index, state, k_stage, acc, stage, schedule.dt)
         step += 1
 
 
 @jit(parallel=True)
-def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, start, acc, stage,
+def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, acc, stage,
                    pair_rows, wall_rows, topology, options, schedule, reference_x,
                    reference_y, outputs, lane_state, probe):
     """Advance every chunk of lanes (bounds[k]:bounds[k + 1]) by RK4 from chunk_step[k].
 
-    state, k_stage, start, acc, stage: :data:`Fields` (the last four scratch);
+    state, k_stage, acc, stage: :data:`Fields` (the last three scratch);
     pair_rows, wall_rows: :data:`LawRows`; topology: :data:`Topology`;
     options: dem.LawOptions; schedule: dem.Schedule (its step_end for all
     chunks); reference_x, reference_y (N, B): positions when the lists were
@@ -179,7 +181,7 @@ def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, start, acc,
     for k in prange(bounds.shape[0] - 1):
         if chunk_status[k] != dem.DONE:
             chunk_step[k] = _run_chunk(k, chunk_status, bounds[k], bounds[k + 1], chunk_step[k],
-                                       state, k_stage, start, acc, stage, pair_rows, wall_rows,
+                                       state, k_stage, acc, stage, pair_rows, wall_rows,
                                        topology, options, schedule, reference_x, reference_y,
                                        outputs, lane_state, probe)
 

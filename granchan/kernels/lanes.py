@@ -150,15 +150,19 @@ def sensors(lo, hi, topology, probe):
 
 
 @jit(inline="always")
-def combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
-    """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's."""
+def combine(lo, hi, stage_index, state, k_stage, acc, stage, dt):
+    """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's.
+
+    state stays the step's start until stage 3 (rk4's y0, a copy of it, has the
+    same bits); stage 0's derivative was evaluated into acc (rk4's first k).
+    """
     for f in range(9):
-        combine_block(lo, hi, stage_index, state[f], k_stage[f], start[f], acc[f], stage[f], dt)
+        combine_block(lo, hi, stage_index, state[f], k_stage[f], acc[f], stage[f], dt)
 
 
 @jit_noalias
-def combine_block(lo, hi, stage_index, y, k, y0, total, ys, dt):
-    """:func:`combine` for one field block (five separate (rows, B) arrays)."""
+def combine_block(lo, hi, stage_index, y, k, total, ys, dt):
+    """:func:`combine` for one field block (four separate (rows, B) arrays)."""
     half = 0.5 * dt
     sixth = dt / 6.0
     first, end = unsigned(lo, hi)
@@ -166,16 +170,14 @@ def combine_block(lo, hi, stage_index, y, k, y0, total, ys, dt):
     for r in range(y.shape[0]):
         if stage_index == 0:
             for b in range(first, end):
-                y0[r, b] = y[r, b]
-                total[r, b] = k[r, b]
-                ys[r, b] = y0[r, b] + half * k[r, b]
+                ys[r, b] = y[r, b] + half * total[r, b]
         elif stage_index == 3:
             for b in range(first, end):
-                y[r, b] = y0[r, b] + sixth * (total[r, b] + k[r, b])
+                y[r, b] = y[r, b] + sixth * (total[r, b] + k[r, b])
         else:
             for b in range(first, end):
                 total[r, b] += 2.0 * k[r, b]
-                ys[r, b] = y0[r, b] + h * k[r, b]
+                ys[r, b] = y[r, b] + h * k[r, b]
 
 
 @jit_noalias
