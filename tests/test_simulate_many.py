@@ -99,7 +99,7 @@ def lane_arguments(function, lanes=8, rows=4):
         elif name in ("point", "normal"):
             made.append(np.zeros((rows, 2)))
         elif name in ("radius", "rate_dn", "rate_dt", "rate_dc", "rate_wk", "elastic",
-                      "spring", "worst"):
+                      "spring", "worst", "overlap"):
             made.append(np.ones(max(rows, lanes)))
         else:
             made.append(np.zeros((rows, lanes)))

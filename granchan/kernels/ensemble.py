@@ -68,15 +68,15 @@ def new_fields(n, n_pairs, n_wall, width):
 
 # Per-lane sums of one evaluation, each (B,): the four ledger rates, PE, E_s,
 # the largest overlap / R; front, back (S, B) sensor sums; pair_fx (P, B) the
-# pairs' x-forces (for the sensors)
+# pairs' x-forces (for the sensors); overlap (B,) the contact loops' scratch
 Probe = namedtuple("Probe", ["rate_dn", "rate_dt", "rate_dc", "rate_wk", "elastic", "spring",
-                             "worst", "front", "back", "pair_fx"])
+                             "worst", "front", "back", "pair_fx", "overlap"])
 
 
 def new_probe(n_pairs, n_sensors, width):
     """Zeroed :data:`Probe` scratch for ``width`` lanes."""
     return Probe(*(np.zeros(width) for _ in range(7)), np.zeros((n_sensors, width)),
-                 np.zeros((n_sensors, width)), np.zeros((n_pairs, width)))
+                 np.zeros((n_sensors, width)), np.zeros((n_pairs, width)), np.zeros(width))
 
 
 @jit(inline="always")
@@ -86,7 +86,7 @@ def _pairs(lo, hi, src, dst, rows, topology, options, truncate, probe):
                    options[1], truncate, src[0], src[1], src[2], src[3], src[5], src[6],
                    src[8], dst[2], dst[3], dst[5], dst[6], rows[0], rows[1], rows[2], rows[3],
                    rows[4], probe[0], probe[1], probe[2], probe[3], probe[4], probe[5],
-                   probe[6], probe[9])
+                   probe[6], probe[10], probe[9])
 
 
 @jit(inline="always")
@@ -96,7 +96,8 @@ def _walls(lo, hi, src, dst, rows, topology, options, truncate, probe):
                    topology.wall_point, topology.wall_normal, options[0], options[1],
                    truncate, src[0], src[1], src[2], src[3], src[5], src[7], src[8], dst[2],
                    dst[3], dst[5], dst[7], rows[0], rows[1], rows[2], rows[3], rows[4],
-                   probe[0], probe[1], probe[2], probe[3], probe[4], probe[5], probe[6])
+                   probe[0], probe[1], probe[2], probe[3], probe[4], probe[5], probe[6],
+                   probe[10])
 
 
 @jit(inline="always")

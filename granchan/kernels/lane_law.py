@@ -62,12 +62,13 @@ def _skip(lo, hi, c, slip, dslip, truncate):
 @jit_noalias
 def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x, y, vx, vy,
           omega, slip, ledger, dvx, dvy, domega, dslip, hertz, k_coef, cn_coef, ct_coef, mu,
-          rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst, pair_fx):
+          rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst, overlap, pair_fx):
     """Every pair contact's law for lanes lo:hi, added to the derivatives and sums.
 
     x ... omega (N, B), slip, dslip (P, B), ledger (4, B): the source state and
     its derivative; hertz ... mu (P, B): the coefficient rows; rate_dn ...
-    worst (B,): the evaluation's sums; pair_fx (P, B): each pair's x-force.
+    worst (B,): the evaluation's sums (worst only at step start, when truncating: the
+    samples read it then); overlap (B,): scratch; pair_fx (P, B): each pair's x-force.
     """
     first, end = lanes.unsigned(lo, hi)
     for c in range(pair_i.shape[0]):
@@ -113,15 +114,19 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
             dvy[j, b] += r[3]
             domega[i, b] -= r[4]
             domega[j, b] -= r[5]
-            ratio = r[1] / smaller
-            worst[b] = ratio if ratio > worst[b] else worst[b]
+            overlap[b] = r[1]
             pair_fx[c, b] = r[2]
+        if truncate != 0:
+            for b in range(first, end):
+                ratio = overlap[b] / smaller
+                worst[b] = ratio if ratio > worst[b] else worst[b]
 
 
 @jit_noalias
 def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, exact_arm,
           truncate, x, y, vx, vy, omega, slip, ledger, dvx, dvy, domega, dslip, hertz, k_coef,
-          cn_coef, ct_coef, mu, rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst):
+          cn_coef, ct_coef, mu, rate_dn, rate_dt, rate_dc, rate_wk, elastic, spring, worst,
+          overlap):
     """Every wall contact's law for lanes lo:hi, as :func:`pairs` (slip, dslip (Q, B))."""
     first, end = lanes.unsigned(lo, hi)
     for q in range(wall_of.shape[0]):
@@ -159,8 +164,11 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
             dvx[i, b] -= r[2]
             dvy[i, b] -= r[3]
             domega[i, b] -= r[4]
-            ratio = r[1] / radius_i
-            worst[b] = ratio if ratio > worst[b] else worst[b]
+            overlap[b] = r[1]
+        if truncate != 0:
+            for b in range(first, end):
+                ratio = overlap[b] / radius_i
+                worst[b] = ratio if ratio > worst[b] else worst[b]
 
 
 # these kernels compile in dem's, lanes' and law's: their cache must follow those files
