@@ -10,7 +10,9 @@ striker speed, precompression) may differ. Each group of two or more RK4
 configs runs as one batch; the rest (Verlet, a group of one) run through
 :func:`granchan.simulate.simulate` as before. Every result is bit for bit
 what ``simulate`` returns for its config (tests/test_simulate_many.py),
-except ``rebuilds``: the count of the group's shared list rebuilds.
+``rebuilds`` included: the shared lists are rebuilt whenever a member's own
+lists would be, and each member counts (and restarts its half-skin
+reference at) only the rebuilds its own motion called for.
 
 Shared candidate lists: the union of every member's own lists, rebuilt for
 all when any running member has moved half a skin; each member's slips are
@@ -110,7 +112,8 @@ class _Batch:
         self.lanes = ensemble.Lanes(np.full(width, ensemble.RUNNING, np.int64),
                                     np.zeros(width, np.int64), np.zeros(width))
         self.pair_keys = self.wall_keys = np.empty(0, np.int64)
-        self.rebuilds = 0
+        self.rebuilds = np.zeros(width, np.int64)  # each lane's own (simulate's count)
+        self.reference = None
         self.state = ensemble.new_fields(n, 0, 0, width)
         for b, p in enumerate(packings):
             self.state.x[:, b] = p.position[:, 0]
@@ -138,7 +141,7 @@ class _Batch:
             walls.append(wall_particle * n_walls + wall_of)
         return np.unique(np.concatenate(pairs)), np.unique(np.concatenate(walls))
 
-    def _rebuild(self):
+    def _rebuild(self, waiting=None):
         """New shared lists, coefficient rows per lane, slips carried per lane."""
         first = self.packings[0]
         n, width, n_walls = self.n, self.width, max(len(first.wall_point), 1)
@@ -175,7 +178,21 @@ class _Batch:
                                           first.mass, first.inertia, first.wall_point,
                                           first.wall_normal, self.sensor_slot,
                                           first.position[:, 0].copy())
-        self.reference = (self.state.x.copy(), self.state.y.copy())
+        self._move_references(waiting)
+
+    def _move_references(self, waiting):
+        """Half-skin references: every lane's at the start, then only of the running
+        lanes, of the chunks that stopped to rebuild (``waiting``, (B,) bool), that have
+        moved half a skin: those whose own lists ``simulate`` rebuilds at this step."""
+        if self.reference is None:
+            self.reference = (self.state.x.copy(), self.state.y.copy())
+            return
+        moved = (self.state.x - self.reference[0]) ** 2 + (self.state.y - self.reference[1]) ** 2
+        due = (moved.max(axis=0) > self.schedule.half_skin_sq) & \
+            (self.lanes.status == ensemble.RUNNING) & waiting
+        self.rebuilds += due
+        self.reference[0][:, due] = self.state.x[:, due]
+        self.reference[1][:, due] = self.state.y[:, due]
 
     def run(self, threads: int) -> list[Run]:
         chunks = max(1, min(threads, numba.config.NUMBA_NUM_THREADS, self.width))
@@ -194,8 +211,7 @@ class _Batch:
                                         self.lanes, self.probe)
                 if not (chunk_status == dem.REBUILD).any():
                     break
-                self._rebuild()
-                self.rebuilds += 1
+                self._rebuild(np.repeat(chunk_status == dem.REBUILD, np.diff(bounds)))
         finally:
             numba.set_num_threads(previous)
         return [self._result(b) for b in range(self.width)]
@@ -210,5 +226,5 @@ class _Batch:
                            out.initial_energy[b:b + 1])
         threads = max(1, min(config.solver.threads, numba.config.NUMBA_NUM_THREADS))
         return run_result(self.packings[b], config, status, step, lane,
-                          float(self.lanes.deepest[b]), self.rebuilds,
+                          float(self.lanes.deepest[b]), int(self.rebuilds[b]),
                           {"integrator": "rk4", "threads": threads})

@@ -45,7 +45,7 @@ def configs(members=MEMBERS, extra=()):
 
 def assert_same_run(alone, batched):
     assert batched.status == alone.status and batched.message == alone.message
-    assert batched.steps == alone.steps
+    assert batched.steps == alone.steps and batched.rebuilds == alone.rebuilds
     for name in FIELDS:
         assert np.array_equal(getattr(alone, name), getattr(batched, name)), name
     for term, series in alone.energy.items():
@@ -61,7 +61,6 @@ def test_each_member_is_its_single_run_bit_for_bit(threads):
     batched = simulate_many(runs, threads=threads)
     alone = [simulate(c) for c in runs]
     assert sum(r.rebuilds for r in alone) > 0  # the shared lists were rebuilt too
-    assert batched[0].rebuilds > 0
     for single, member in zip(alone, batched):
         assert single.complete
         assert_same_run(single, member)
