@@ -12,8 +12,9 @@ from granchan.cli import app
 from granchan.cli.run import run_experiment
 from granchan.errors import ConfigError
 from granchan.kernels.dem import ENERGY_TERMS
-from granchan.batch.sweep import (Axis, SweepInterrupted, parse_vary, point_file_name, run_sweep,
-                            sweep_points)
+from granchan.batch.groups import group_tasks
+from granchan.batch.sweep import (Axis, SweepInterrupted, parse_vary, plan_sweep, point_file_name,
+                                  run_sweep, sweep_points)
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "hex121.toml"
 SHORT = ["solver.duration=2e-4", "solver.dt=1e-7"]
@@ -225,3 +226,18 @@ def test_grid_values_and_names_keep_the_grid_digits():
     # three significant digits of the step: distinct values stay distinct
     dense = parse_vary("striker.velocity=1:1.001:11")
     assert len(set(dense.values)) == 11
+
+
+def test_points_that_share_a_topology_run_as_one_batch_with_the_same_files(tmp_path):
+    vary = ["striker.velocity=0.5:1.2:8"]
+    plan = plan_sweep(CONFIG, vary, overrides=SHORT, output_dir=tmp_path / "sweep")[3]
+    tasks = [task for _, task in plan]
+    assert [len(group) for group in group_tasks(tasks)] == [8]  # one simulate_many batch
+    assert [len(group) for group in group_tasks(tasks, workers=2)] == [8]  # (>= 8 wide)
+    assert [len(group) for group in group_tasks(tasks[:7])] == [1] * 7  # too few: alone
+    result = run_sweep(CONFIG, vary, overrides=SHORT, output_dir=tmp_path / "sweep", workers=1)
+    assert [p.status for p in result.points] == ["complete"] * 8
+    for point in result.points:
+        alone = tmp_path / f"alone-{point.index}.h5"
+        run_experiment(CONFIG, alone, SHORT + [f"striker.velocity={point.values['striker.velocity']}"])
+        assert_same_run(point.output, alone)

@@ -51,7 +51,8 @@ from typing import Callable, Sequence
 
 import h5py
 
-from granchan.batch.executor import Executor, make_executor
+from granchan.batch.executor import Executor, default_workers, make_executor
+from granchan.batch.groups import grouped_outcomes
 from granchan.batch.grid import (  # noqa: F401  (re-exported: the sweep's public names)
     Axis, describe_point, parse_vary, point_file_name, show_value, sweep_directory, sweep_points)
 from granchan.batch.sweep_index import (  # noqa: F401  (re-exported)
@@ -248,10 +249,10 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
         executor = make_executor(workers, scheduler, warm_up=warm)
     try:
         if tasks:
-            outcomes = executor.map(run_point, tasks)
+            outcomes = grouped_outcomes(executor, tasks, workers or default_workers())
             try:
-                for outcome in outcomes:
-                    point = points[tasks[outcome.index].index]
+                for task, outcome in outcomes:
+                    point = points[task.index]
                     _record(point, outcome)
                     done += 1
                     if progress is not None:

@@ -1,0 +1,97 @@
+"""Sweep points that share a packing topology, run as one :func:`granchan.simulate_many` batch.
+
+The ensemble kernel advances a batch of runs together and costs less per run
+than the single-run kernel once a batch is about 8 runs wide
+(docs/kernels.md, ``make bench-ensemble``). :func:`group_tasks` puts the
+sweep's points into batches by :func:`granchan.ensemble.group_key` (a point
+that cannot share a kernel, or a topology with fewer than :data:`MIN_WIDTH`
+points, stays a task of its own); :func:`run_group` simulates one batch and
+writes each point's run file, which is bit for bit the file
+:func:`granchan.batch.sweep.run_point` writes (``simulate_many`` gives
+``simulate``'s results). :func:`grouped_outcomes` hands the batches to an
+executor and yields one outcome per point, as ``executor.map(run_point, ...)``
+would.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Iterator, Sequence
+
+from granchan.batch.executor import Executor, TaskOutcome, call_task
+
+MIN_WIDTH = 8  # narrower batches cost more per run than single runs
+MAX_WIDTH = 64  # wider ones gain no more and hold more output in memory
+
+
+def group_tasks(tasks: Sequence, workers: int = 1) -> list[tuple]:
+    """The tasks (sweep.PointTask) in batches, in point order within each; a batch is
+    split into up to ``workers`` parts while each stays MIN_WIDTH wide."""
+    from granchan.ensemble import group_key
+    from granchan.model.geometry import build_packing
+    from granchan.model.precompress import precompress
+
+    keyed: dict[tuple, list] = {}
+    for task in tasks:
+        config = task.config()
+        key = group_key(config, precompress(build_packing(config), config))
+        keyed.setdefault(key if key is not None else ("alone", task.index), []).append(task)
+    groups = []
+    for members in keyed.values():
+        if len(members) < MIN_WIDTH:
+            groups.extend((task,) for task in members)
+            continue
+        parts = max(1, min(workers, len(members) // MIN_WIDTH),
+                    math.ceil(len(members) / MAX_WIDTH))
+        bounds = [round(k * len(members) / parts) for k in range(parts + 1)]
+        groups.extend(tuple(members[a:b]) for a, b in zip(bounds, bounds[1:]))
+    return sorted(groups, key=lambda group: group[0].index)
+
+
+def run_group(tasks: tuple) -> list[TaskOutcome]:
+    """Simulate a batch of points and write their run files; one outcome per point
+    (its value what run_point returns). A batch that fails runs point by point."""
+    from granchan.ensemble import simulate_many
+
+    if len(tasks) == 1:
+        return [call_task(_run_alone, 0, tasks[0])]
+    try:
+        configs = [task.config() for task in tasks]
+        runs = simulate_many(configs, threads=configs[0].solver.threads)
+    except Exception:  # (an invalid point: reported alone, as sweep.run_point would)
+        return [call_task(_run_alone, k, task) for k, task in enumerate(tasks)]
+    return [call_task(_write, k, (task, config, run))
+            for k, (task, config, run) in enumerate(zip(tasks, configs, runs))]
+
+
+def _run_alone(task) -> dict:
+    """sweep.run_point (this module may not import sweep, which imports it)."""
+    from granchan.simulate import simulate
+
+    config = task.config()
+    return _write((task, config, simulate(config)))
+
+
+def _write(item) -> dict:
+    """run_point's file and value for a run simulate_many made."""
+    from granchan.batch.sweep_index import summarize
+    from granchan.io.runfile import write_run
+
+    task, config, run = item
+    write_run(task.output, config, run)
+    return {"status": run.status, "message": run.message, **summarize(run)}
+
+
+def grouped_outcomes(executor: Executor, tasks: Sequence, workers: int = 1) -> Iterator:
+    """(task, outcome) for every task, batch by batch as the executor finishes them;
+    closing the iterator closes the executor's map (stops the workers on Ctrl-C)."""
+    groups = group_tasks(tasks, workers)
+    outcomes = executor.map(run_group, groups)
+    try:
+        for outcome in outcomes:
+            group = groups[outcome.index]
+            for k, task in enumerate(group):
+                yield task, (outcome.value[k] if outcome.ok else TaskOutcome(
+                    k, error=outcome.error, exit_code=outcome.exit_code))
+    finally:
+        outcomes.close()
