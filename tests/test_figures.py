@@ -8,12 +8,13 @@ pixels; and that each image file is a real, non-empty image.
 
 import math
 
+import h5py
 import numpy as np
 import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
-from granchan.batch.cache import RunCache, run_key
+from granchan.batch.cache import RunCache, _simulate_batches, run_key
 from granchan.cli import app
 from granchan.model.config import load_config
 from granchan.figures import FIGURES, figure_configs, make_figures
@@ -273,6 +274,30 @@ def test_cache_parallel_runs_match_serial(tmp_path):
     serial = RunCache(tmp_path / "serial", jobs=1, progress=False).ensure(configs)
     for a, b in zip(parallel, serial):
         np.testing.assert_array_equal(read_run(a).sensor_force, read_run(b).sensor_force)
+
+
+def test_cache_runs_a_topology_group_as_one_batch_with_the_files_of_single_runs(tmp_path):
+    configs = [load_config(text=CONFIG, overrides=[f"striker.velocity={0.4 + 0.1 * k}"],
+                           name=f"v{k}") for k in range(8)]
+    cache = RunCache(tmp_path / "batched", progress=False)
+    assert _simulate_batches({run_key(c): c for c in configs},
+                             {run_key(c): cache.path_for(c) for c in configs}) \
+        == {run_key(c) for c in configs}  # one simulate_many batch, no single run
+    for config, path in zip(configs, cache.ensure(configs)):
+        alone = tmp_path / f"alone-{config.name}.h5"
+        write_run(alone, config, simulate(config))
+        with h5py.File(path) as a, h5py.File(alone) as b:
+            assert {k: v for k, v in a.attrs.items() if k != "created"}.keys() == \
+                {k: v for k, v in b.attrs.items() if k != "created"}.keys()
+            for key in a.attrs:
+                if key != "created":
+                    assert np.array_equal(a.attrs[key], b.attrs[key]), key
+            names = []
+            a.visit(names.append)
+            for name in names:
+                if isinstance(a[name], h5py.Dataset):
+                    assert np.array_equal(a[name][()], b[name][()]), name
+    assert cache.reused == 8  # ensure found the batch's files
 
 
 # --------------------------------------------------------------------------

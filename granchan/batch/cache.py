@@ -85,6 +85,37 @@ def _simulate_to(config_text: str, name: str, path: str) -> str:
     return path
 
 
+def _simulate_batches(missing: dict[str, Config], targets: dict[str, Path]) -> set[str]:
+    """Simulate the missing configs that share a packing topology with at least
+    groups.MIN_WIDTH - 1 others as :func:`granchan.simulate_many` batches (its runs
+    are ``simulate``'s bit for bit, so are the files) and write their run files;
+    returns their keys. Raises SimulationError for an unstable run, after writing
+    the batch's complete ones."""
+    from granchan.batch.groups import MAX_WIDTH, MIN_WIDTH
+    from granchan.ensemble import group_key, simulate_many
+    from granchan.model.geometry import build_packing
+    from granchan.model.precompress import precompress
+
+    keyed: dict[tuple, list[str]] = {}
+    for key, config in missing.items():
+        group = group_key(config, precompress(build_packing(config), config))
+        if group is not None:
+            keyed.setdefault(group, []).append(key)
+    done: set[str] = set()
+    for keys in keyed.values():
+        for start in range(0, len(keys) - MIN_WIDTH + 1, MAX_WIDTH):
+            batch = keys[start:start + MAX_WIDTH]
+            runs = simulate_many([missing[key] for key in batch])
+            for key, result in zip(batch, runs):
+                if result.complete:
+                    write_run(targets[key], missing[key], result)
+            for key, result in zip(batch, runs):
+                if not result.complete:
+                    raise SimulationError(f"{missing[key].name}: run stopped: {result.message}")
+            done.update(batch)
+    return done
+
+
 class RunCache:
     """Run files keyed by experiment; missing ones are simulated (optionally in parallel).
 
@@ -173,7 +204,10 @@ class RunCache:
                       disable=not self.progress) as bar:
             task = bar.add_task(f"{len(missing)} missing run(s)", total=len(missing))
             if self.jobs == 1 or len(missing) == 1:
-                for done, (key, config) in enumerate(missing.items()):
+                batched = _simulate_batches(missing, targets)
+                bar.update(task, completed=len(batched))
+                rest = [(key, config) for key, config in missing.items() if key not in batched]
+                for done, (key, config) in enumerate(rest, len(batched)):
                     bar.update(task, description=config.name)
                     self._simulate_here(config, targets[key], bar, task, done)
             else:
