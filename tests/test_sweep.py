@@ -239,5 +239,6 @@ def test_points_that_share_a_topology_run_as_one_batch_with_the_same_files(tmp_p
     assert [p.status for p in result.points] == ["complete"] * 8
     for point in result.points:
         alone = tmp_path / f"alone-{point.index}.h5"
-        run_experiment(CONFIG, alone, SHORT + [f"striker.velocity={point.values['striker.velocity']}"])
+        velocity = point.values["striker.velocity"]
+        run_experiment(CONFIG, alone, SHORT + [f"striker.velocity={velocity}"])
         assert_same_run(point.output, alone)

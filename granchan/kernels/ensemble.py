@@ -3,12 +3,13 @@
 Every field block is its own C-contiguous (rows, B) array, the run ("lane")
 index last, so that the inner loop over lanes of the contact law
 (:func:`law.pair_law` / :func:`law.wall_law` with ``branch_free``) is a
-straight-line, unit-stride loop that LLVM vectorizes (packed sqrt, divide,
-FMA, min/max: see tests/test_kernels_ensemble.py). Three things make it vectorize:
+straight-line, unit-stride loop that LLVM vectorizes (packed sqrt, divide:
+tests/test_simulate_many.py). What makes it vectorize (docs/kernels.md):
 
-- each field block is its own array argument of a ``parallel=True`` kernel:
-  Numba marks such arguments ``noalias`` when it finds no aliases among them,
-  so LLVM needs no overlap checks between blocks;
+- the lane loops live in non-parallel kernels (:mod:`lane_law` for the
+  contacts, :mod:`lanes` for the RK4 combination) that take each field block
+  as its own array and are compiled with Numba's ``noalias`` flag
+  (:func:`_jit.jit_noalias`), over unsigned lane indices;
 - the batch width is a runtime value (a compile-time width gets the loop
   fully unrolled and then not vectorized);
 - a contact open in some lanes is not skipped there: the law clamps its
@@ -21,13 +22,13 @@ does, in the same order, so its numbers are the scalar run's bit for bit
 (an open contact adds exact zeros; the sums start at +0.0 and so never meet
 -0.0). Lanes are split into chunks ``bounds[k]:bounds[k + 1]``; ``prange``
 runs each chunk's whole time loop on its own thread. A chunk returns
-REBUILD when one of its running lanes has moved half a skin since the
-shared candidate lists were built (the caller then rebuilds them for all);
+REBUILD when one of its running lanes has moved half a skin from its
+reference (where its own lists were last built; the caller then rebuilds
+the shared lists for all);
 a lane that goes unstable stops alone: its status and step are recorded and
 it is no longer sampled, checked or written, while the other lanes go on.
 """
 
-import math
 import sys
 from collections import namedtuple
 
@@ -135,7 +136,7 @@ def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_r
                wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
                lane_state, probe):
     """rk4.integrate for chunk k, lanes lo:hi: sets chunk_status[k] (DONE or REBUILD),
-    returns the step reached (an int: a returned tuple would cost the noalias flag)."""
+    returns the step reached."""
     while True:
         at_end = step >= schedule.step_end
         if at_end and step < schedule.total_steps:
