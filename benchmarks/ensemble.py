@@ -8,7 +8,11 @@ then the runs per minute of --points paper runs of the full duration, both
 ways, and the bytes per bead and run the batch's arrays take (working arrays
 and outputs apart; B = 1 runs the single-run kernel). Usage:
 
-    python benchmarks/ensemble.py [--duration 2e-4] [--repeat 3] [--points 64]
+    python benchmarks/ensemble.py [--duration 2e-4] [--repeat 3] [--points 64] [--clock cpu]
+
+``--clock cpu`` times with this process's CPU time instead of the wall clock:
+on a machine shared with other jobs it measures the kernel rather than the
+queue for a core (1-thread rows; a 2-thread row then sums both threads' time).
 """
 
 from __future__ import annotations
@@ -31,12 +35,16 @@ def members(base, count):
                                  "striker.velocity": 0.5 + 0.01 * k}) for k in range(count)]
 
 
+CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
+clock = time.perf_counter
+
+
 def best_of(repeat, work):
     best = float("inf")
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = clock()
         work()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, clock() - start)
     return best
 
 
@@ -54,7 +62,10 @@ def main():
     parser.add_argument("--duration", type=float, default=2e-4)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--points", type=int, default=64)
+    parser.add_argument("--clock", choices=sorted(CLOCK), default="wall")
     args = parser.parse_args()
+    global clock
+    clock = CLOCK[args.clock]
     base = load_config("configs/hex121.toml", overrides=[f"solver.duration={args.duration}"])
     beads = build_packing(base).size
     steps = int(round(base.solver.duration / base.solver.dt))
