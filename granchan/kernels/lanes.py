@@ -8,8 +8,10 @@ are (rows, B), the lane index last.
 
 import math
 
+import numpy as np
+
 from granchan.kernels import dem
-from granchan.kernels._jit import jit
+from granchan.kernels._jit import jit, jit_noalias
 
 RUNNING = -1  # a lane's status while it runs; else a dem status code
 
@@ -47,19 +49,19 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
             deepest[b] = max(deepest[b], worst[b])
             row = step // schedule.sensor_every
             for s in range(front.shape[0]):
-                sensor_force[row, s, b] = 0.5 * (abs(front[s, b]) + abs(back[s, b]))
+                sensor_force[b, row, s] = 0.5 * (abs(front[s, b]) + abs(back[s, b]))
             kinetic = 0.0
             rotation = 0.0
             for p in range(mass.shape[0]):
                 kinetic += 0.5 * mass[p] * (vx[p, b] * vx[p, b] + vy[p, b] * vy[p, b])
                 rotation += 0.5 * inertia[p] * omega[p, b] * omega[p, b]
-            energy_out[row, 0, b] = kinetic
-            energy_out[row, 1, b] = rotation
-            energy_out[row, 2, b] = elastic[b]
-            energy_out[row, 3, b] = spring[b]
+            energy_out[b, row, 0] = kinetic
+            energy_out[b, row, 1] = rotation
+            energy_out[b, row, 2] = elastic[b]
+            energy_out[b, row, 3] = spring[b]
             for k in range(4):
-                energy_out[row, 4 + k, b] = ledger[k, b]
-            total = dem.ledger_total(energy_out[row, :, b])
+                energy_out[b, row, 4 + k] = ledger[k, b]
+            total = dem.ledger_total(energy_out[b, row])
             if step == 0:
                 initial_energy[b] = total
             code = dem.DONE
@@ -82,25 +84,24 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
 
 @jit(inline="always")
 def write_state(b, row, state, outputs):
+    """Lane b's state into its saved-state row (outputs are lane-first, so contiguous)."""
     x = state[0]
     y = state[1]
     vx = state[2]
     vy = state[3]
     angle = state[4]
     omega = state[5]
-    out_x = outputs.position_x
-    out_y = outputs.position_y
-    out_vx = outputs.velocity_x
-    out_vy = outputs.velocity_y
+    position = outputs.position
+    velocity = outputs.velocity
     out_angle = outputs.angle
     out_omega = outputs.omega
     for p in range(x.shape[0]):
-        out_x[row, p, b] = x[p, b]
-        out_y[row, p, b] = y[p, b]
-        out_vx[row, p, b] = vx[p, b]
-        out_vy[row, p, b] = vy[p, b]
-        out_angle[row, p, b] = angle[p, b]
-        out_omega[row, p, b] = omega[p, b]
+        position[b, row, p, 0] = x[p, b]
+        position[b, row, p, 1] = y[p, b]
+        velocity[b, row, p, 0] = vx[p, b]
+        velocity[b, row, p, 1] = vy[p, b]
+        out_angle[b, row, p] = angle[p, b]
+        out_omega[b, row, p] = omega[p, b]
 
 
 @jit(inline="always")
@@ -149,27 +150,63 @@ def sensors(lo, hi, topology, probe):
 
 
 @jit(inline="always")
-def combine(lo, hi, stage_index, state, k_stage, start, acc, stage, dt):
-    """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's."""
+def combine(lo, hi, stage_index, state, k_stage, acc, stage, dt):
+    """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's.
+
+    state stays the step's start until stage 3 (rk4's y0, a copy of it, has the
+    same bits); stage 0's derivative was evaluated into acc (rk4's first k).
+    """
+    for f in range(9):
+        combine_block(lo, hi, stage_index, state[f], k_stage[f], acc[f], stage[f], dt)
+
+
+@jit_noalias
+def combine_block(lo, hi, stage_index, y, k, total, ys, dt):
+    """:func:`combine` for one field block (four separate (rows, B) arrays)."""
     half = 0.5 * dt
     sixth = dt / 6.0
-    for f in range(9):
-        y = state[f]
-        k = k_stage[f]
-        y0 = start[f]
-        total = acc[f]
-        ys = stage[f]
-        for r in range(y.shape[0]):
-            if stage_index == 0:
-                for b in range(lo, hi):
-                    y0[r, b] = y[r, b]
-                    total[r, b] = k[r, b]
-                    ys[r, b] = y0[r, b] + half * k[r, b]
-            elif stage_index == 3:
-                for b in range(lo, hi):
-                    y[r, b] = y0[r, b] + sixth * (total[r, b] + k[r, b])
-            else:
-                h = half if stage_index == 1 else dt
-                for b in range(lo, hi):
-                    total[r, b] += 2.0 * k[r, b]
-                    ys[r, b] = y0[r, b] + h * k[r, b]
+    first, end = unsigned(lo, hi)
+    h = half if stage_index == 1 else dt
+    for r in range(y.shape[0]):
+        if stage_index == 0:
+            for b in range(first, end):
+                ys[r, b] = y[r, b] + half * total[r, b]
+        elif stage_index == 3:
+            for b in range(first, end):
+                y[r, b] = y[r, b] + sixth * (total[r, b] + k[r, b])
+        else:
+            for b in range(first, end):
+                total[r, b] += 2.0 * k[r, b]
+                ys[r, b] = y[r, b] + h * k[r, b]
+
+
+@jit_noalias
+def clear(lo, hi, dx, dy, dvx, dvy, dangle, domega, vx, vy, omega):
+    """Start of an evaluation: deriv of positions/angles = velocities/spins; forces 0."""
+    first, end = unsigned(lo, hi)
+    for p in range(dx.shape[0]):
+        for b in range(first, end):
+            dx[p, b] = vx[p, b]
+            dy[p, b] = vy[p, b]
+            dvx[p, b] = 0.0
+            dvy[p, b] = 0.0
+            dangle[p, b] = omega[p, b]
+            domega[p, b] = 0.0
+
+
+@jit_noalias
+def accelerations(lo, hi, dvx, dvy, domega, mass, inertia):
+    """End of an evaluation: force and torque sums to accelerations."""
+    first, end = unsigned(lo, hi)
+    for p in range(dvx.shape[0]):
+        for b in range(first, end):
+            dvx[p, b] /= mass[p]
+            dvy[p, b] /= mass[p]
+            domega[p, b] /= inertia[p]
+
+
+@jit(inline="always")
+def unsigned(lo, hi):
+    """lo, hi as unsigned lane indices: Numba wraps negative signed indices around, and
+    that select in every address keeps LLVM from proving a lane loop's stores apart."""
+    return np.uint64(lo), np.uint64(hi)
