@@ -1,8 +1,10 @@
-"""Shared fixtures: small configs built from TOML text."""
+"""Shared fixtures and helpers: the steel bead, configs built from TOML text, the CLI."""
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
+from granchan.cli import app
 from granchan.model.config import load_config
 from granchan.simulate import simulate
 
@@ -32,3 +34,11 @@ def write_config(tmp_path):
         return path
 
     return write
+
+
+RUNNER = CliRunner()
+
+
+def invoke(*args, **options):
+    """Run `granchan ARGS...` in-process; paths and numbers are passed as their str()."""
+    return RUNNER.invoke(app, [str(a) for a in args], **options)

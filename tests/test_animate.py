@@ -4,15 +4,14 @@ import numpy as np
 import pytest
 from matplotlib import animation
 from PIL import Image
-from typer.testing import CliRunner
+
+from conftest import invoke
 
 from granchan.figures.animate import animate, bead_forces
-from granchan.cli import app
 from granchan.model.config import load_config
 from granchan.io.runfile import read_run, write_run
 from granchan.simulate import simulate
 
-runner = CliRunner()
 
 CHANNEL = """
 [geometry]
@@ -68,13 +67,13 @@ def test_bead_forces_are_the_hertz_forces_of_touching_pairs(run_file):
 
 
 def test_animate_command(run_file, tmp_path):
-    out = runner.invoke(app, ["animate", str(run_file), "-o", str(tmp_path / "w.gif"),
-                              "--every", "10", "--dpi", "30"])
+    out = invoke("animate", str(run_file), "-o", str(tmp_path / "w.gif"),
+                 "--every", "10", "--dpi", "30")
     assert out.exit_code == 0, out.output
     assert "3 frames" in out.output and (tmp_path / "w.gif").stat().st_size > 0
     for args, message in ((["--color", "spin"], "--color"), (["-o", str(tmp_path / "w.avi")],
                                                               ".mp4 or .gif")):
-        bad = runner.invoke(app, ["animate", str(run_file)] + args)
+        bad = invoke(*["animate", str(run_file)] + args)
         assert bad.exit_code == 2 and message in bad.output and "Traceback" not in bad.output
-    missing = runner.invoke(app, ["animate", str(tmp_path / "none.h5")])
+    missing = invoke("animate", str(tmp_path / "none.h5"))
     assert missing.exit_code == 2 and "no such run file" in missing.output

@@ -7,15 +7,14 @@ import json
 import h5py
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+
+from conftest import invoke
 
 from granchan.analysis import compare_energy, energy_series, wave_table
-from granchan.cli import app
 from granchan.model.config import load_config
 from granchan.io.runfile import read_run, write_run
 from granchan.simulate import simulate
 
-runner = CliRunner()
 
 CHAIN = """
 [geometry]
@@ -57,10 +56,6 @@ def runs(tmp_path_factory):
         config = load_config(text=text, overrides=overrides, name=name)
         paths[name] = write_run(folder / f"{name}.h5", config, simulate(config))
     return paths
-
-
-def invoke(*args):
-    return runner.invoke(app, [str(a) for a in args])
 
 
 def assert_one_line_error(result, *fragments):
@@ -241,8 +236,8 @@ def test_energy_compare_keeps_long_run_names_whole_at_80_columns(runs, tmp_path)
 
     first = shutil.copy(runs["axial"], tmp_path / "hex121-rotational-damping-variant.h5")
     second = shutil.copy(runs["channel"], tmp_path / "hex121-rotational-variant.h5")
-    result = runner.invoke(app, ["energy", str(first), "--compare", str(second), "--at", "0.1ms"],
-                           terminal_width=80, env={"COLUMNS": "80"})
+    result = invoke("energy", str(first), "--compare", str(second), "--at", "0.1ms",
+                    terminal_width=80, env={"COLUMNS": "80"})
     assert result.exit_code == 0, result.output
     text = result.stdout
     assert "…" not in text

@@ -1,30 +1,29 @@
 """The shared CLI application (granchan/cli/_app.py): --version, bare invocation, help width."""
 
 import pytest
-from typer.testing import CliRunner
+
+from conftest import invoke
 
 from granchan import __version__
-from granchan.cli import app
 
-runner = CliRunner()
 COMMANDS = ("run", "sweep", "export", "fit", "synth", "waves", "energy", "plot", "animate",
             "lammps")
 
 
 def test_version():
-    result = runner.invoke(app, ["--version"])
+    result = invoke("--version")
     assert result.exit_code == 0
     assert result.stdout.strip() == f"granchan {__version__}"
 
 
 def test_no_command_shows_the_commands_and_fails():
-    result = runner.invoke(app, [])
+    result = invoke()
     assert result.exit_code == 2
     assert "Commands:" in result.output and "plot" in result.output
 
 
 def test_the_command_list_is_not_cut_at_80_columns():
-    result = runner.invoke(app, ["--help"], terminal_width=80, env={"COLUMNS": "80"})
+    result = invoke("--help", terminal_width=80, env={"COLUMNS": "80"})
     commands = result.stdout.split("Commands:")[1].strip().splitlines()
     assert len(commands) == len(COMMANDS)
     for line in commands:
@@ -33,7 +32,7 @@ def test_the_command_list_is_not_cut_at_80_columns():
 
 @pytest.mark.parametrize("command", COMMANDS)
 def test_help_is_readable_at_80_columns(command):
-    result = runner.invoke(app, [command, "--help"], terminal_width=80, env={"COLUMNS": "80"})
+    result = invoke(command, "--help", terminal_width=80, env={"COLUMNS": "80"})
     assert result.exit_code == 0, result.output
     lines = result.stdout.splitlines()
     assert max(len(line) for line in lines) <= 80
@@ -41,5 +40,5 @@ def test_help_is_readable_at_80_columns(command):
 
 
 def test_fit_param_help_is_whole():
-    result = runner.invoke(app, ["fit", "--help"], terminal_width=80, env={"COLUMNS": "80"})
+    result = invoke("fit", "--help", terminal_width=80, env={"COLUMNS": "80"})
     assert "section.key[=initial][:lo:hi]" in result.stdout

@@ -5,13 +5,12 @@ import os
 import re
 
 import pytest
-from typer.testing import CliRunner
 
-from granchan.cli import app
+from conftest import invoke
+
 from granchan.model.config import load_config
 from granchan.io.measured import read_measured
 
-runner = CliRunner()
 
 CHAIN = """
 [geometry]
@@ -38,8 +37,8 @@ def files(tmp_path_factory):
     for name, extra in (("waves", []), ("peaks", ["--peaks"]),
                         ("volts", ["--peaks", "--calibration", "50"])):
         paths[name] = folder / f"{name}.csv"
-        result = runner.invoke(app, ["synth", str(config), "-o", str(paths[name]), "--seed", "7",
-                                     *extra])
+        result = invoke("synth", str(config), "-o", str(paths[name]), "--seed", "7",
+                        *extra)
         assert result.exit_code == 0, result.output
     return paths
 
@@ -50,11 +49,11 @@ def fit_args(files, measured, *extra):
 
 def test_synth_is_deterministic_and_says_what_it_is(files, tmp_path):
     again = tmp_path / "again.csv"
-    result = runner.invoke(app, ["synth", str(files["config"]), "-o", str(again), "--seed", "7"])
+    result = invoke("synth", str(files["config"]), "-o", str(again), "--seed", "7")
     assert result.exit_code == 0, result.output
     assert again.read_bytes() == files["waves"].read_bytes()
     other = tmp_path / "other.csv"
-    runner.invoke(app, ["synth", str(files["config"]), "-o", str(other), "--seed", "8"])
+    invoke("synth", str(files["config"]), "-o", str(other), "--seed", "8")
     assert other.read_bytes() != again.read_bytes()
     head = files["waves"].read_text().splitlines()[:4]
     assert head[0].startswith("# SYNTHETIC data")
@@ -72,8 +71,8 @@ def test_synth_is_deterministic_and_says_what_it_is(files, tmp_path):
 
 def test_synth_noise_scatters_peaks_by_the_requested_fraction(files, tmp_path):
     path = tmp_path / "many.csv"
-    result = runner.invoke(app, ["synth", str(files["config"]), "-o", str(path), "--peaks",
-                                 "--trials", "200", "--noise", "0.05", "--seed", "1"])
+    result = invoke("synth", str(files["config"]), "-o", str(path), "--peaks",
+                    "--trials", "200", "--noise", "0.05", "--seed", "1")
     assert result.exit_code == 0, result.output
     data = read_measured(path)
     first = data.peak_force[data.sensor == 1]
@@ -83,10 +82,10 @@ def test_synth_noise_scatters_peaks_by_the_requested_fraction(files, tmp_path):
 
 def test_fit_json_output_config_and_plot(files, tmp_path):
     fitted, figure = tmp_path / "fitted.toml", tmp_path / "fit.png"
-    result = runner.invoke(app, fit_args(files, files["waves"], "-p",
-                                         "contact.axial_damping=3e-3:0:0.05", "--json", "-o",
-                                         str(fitted), "--plot", str(figure), "--profile",
-                                         "contact.axial_damping:4e-3:8e-3:3"))
+    result = invoke(*fit_args(files, files["waves"], "-p",
+                              "contact.axial_damping=3e-3:0:0.05", "--json", "-o",
+                              str(fitted), "--plot", str(figure), "--profile",
+                              "contact.axial_damping:4e-3:8e-3:3"))
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     (param,) = report["parameters"]
@@ -101,13 +100,13 @@ def test_fit_json_output_config_and_plot(files, tmp_path):
 
 
 def test_fit_text_report_and_profile_only(files):
-    result = runner.invoke(app, fit_args(files, files["volts"], "--calibration", "50", "-p",
-                                         "contact.axial_damping=3e-3", "--target", "peaks"))
+    result = invoke(*fit_args(files, files["volts"], "--calibration", "50", "-p",
+                              "contact.axial_damping=3e-3", "--target", "peaks"))
     assert result.exit_code == 0, result.output
     assert "contact.axial_damping" in result.stdout and "reduced chi-square" in result.stdout
-    result = runner.invoke(app, fit_args(files, files["waves"], "--target", "waveform",
-                                         "--align", "first-peak", "--profile",
-                                         "contact.axial_damping:5e-3:7e-3:3"))
+    result = invoke(*fit_args(files, files["waves"], "--target", "waveform",
+                              "--align", "first-peak", "--profile",
+                              "contact.axial_damping:5e-3:7e-3:3"))
     assert result.exit_code == 0, result.output
     assert "chi-square profile of contact.axial_damping" in result.stdout
     assert "4 simulations" in result.stdout
@@ -136,7 +135,7 @@ GOOD = "1,1,0,0\n1,1,1e-6,2\n1,1,2e-6,1\n"
 def test_malformed_files_fail_with_line_column_and_exit_2(files, text, message):
     bad = files["folder"] / "bad.csv"
     bad.write_text(text)
-    result = runner.invoke(app, fit_args(files, bad, "-p", "contact.axial_damping"))
+    result = invoke(*fit_args(files, bad, "-p", "contact.axial_damping"))
     assert result.exit_code == 2, result.output
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("granchan: error: ")
@@ -159,7 +158,7 @@ def test_malformed_files_fail_with_line_column_and_exit_2(files, text, message):
     (["-p", "contact.axial_damping", "--calibration", "2"], "applies to voltage_V data"),
 ])
 def test_bad_options_exit_2(files, extra, message):
-    result = runner.invoke(app, fit_args(files, files["peaks"], *extra))
+    result = invoke(*fit_args(files, files["peaks"], *extra))
     assert result.exit_code == 2, result.output
     assert message in result.stderr
 
@@ -167,15 +166,15 @@ def test_bad_options_exit_2(files, extra, message):
 def test_align_needs_peak_times(files, tmp_path):
     bare = tmp_path / "bare.csv"
     bare.write_text("sensor,trial,peak_force_N\n1,1,250\n2,1,240\n3,1,230\n")
-    result = runner.invoke(app, fit_args(files, bare, "-p", "contact.axial_damping",
-                                         "--align", "first-peak"))
+    result = invoke(*fit_args(files, bare, "-p", "contact.axial_damping",
+                              "--align", "first-peak"))
     assert result.exit_code == 2 and "--align first-peak needs peak times" in result.stderr
 
 
 def test_synth_never_leaves_a_half_file(files, tmp_path, monkeypatch):
     target = tmp_path / "out.csv"
-    result = runner.invoke(app, ["synth", str(files["config"]), "-o", str(target), "--set",
-                                 "solver.dt=-1"])
+    result = invoke("synth", str(files["config"]), "-o", str(target), "--set",
+                    "solver.dt=-1")
     assert result.exit_code == 2 and not target.exists()
 
     def disk_full(src, dst):  # the rename fails after the temporary file was written
@@ -183,7 +182,7 @@ def test_synth_never_leaves_a_half_file(files, tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(os, "replace", disk_full)
-    result = runner.invoke(app, ["synth", str(files["config"]), "-o", str(target), "--seed", "1"])
+    result = invoke("synth", str(files["config"]), "-o", str(target), "--seed", "1")
     assert isinstance(result.exception, OSError)
     assert list(tmp_path.iterdir()) == []  # neither the file nor its temporary
 
@@ -198,15 +197,15 @@ def test_synth_never_leaves_a_half_file(files, tmp_path, monkeypatch):
 ])
 def test_synth_bad_options_exit_2(files, tmp_path, extra, message):
     target = tmp_path / "out.csv"
-    result = runner.invoke(app, ["synth", str(files["config"]), "-o", str(target), *extra])
+    result = invoke("synth", str(files["config"]), "-o", str(target), *extra)
     assert result.exit_code == 2, result.output
     assert message in result.stderr and not target.exists()
 
 
 def test_synth_leaves_out_sensors_the_wave_has_not_reached(files, tmp_path):
     target = tmp_path / "short.csv"
-    result = runner.invoke(app, ["synth", str(files["config"]), "-o", str(target), "--peaks",
-                                 "--seed", "1", "--set", "solver.duration=3e-4"])
+    result = invoke("synth", str(files["config"]), "-o", str(target), "--peaks",
+                    "--seed", "1", "--set", "solver.duration=3e-4")
     assert result.exit_code == 0, result.output
     data = read_measured(target)
     kept = data.sensors.tolist()
@@ -217,9 +216,9 @@ def test_synth_leaves_out_sensors_the_wave_has_not_reached(files, tmp_path):
 
 
 def test_fit_sensors_gains_and_warnings_in_json(files):
-    result = runner.invoke(app, fit_args(files, files["peaks"], "-p",
-                                         "contact.axial_damping=3e-3:0:0.05", "--sensors", "1-6",
-                                         "--gain-error", "0.03", "--free-gain", "--json"))
+    result = invoke(*fit_args(files, files["peaks"], "-p",
+                              "contact.axial_damping=3e-3:0:0.05", "--sensors", "1-6",
+                              "--gain-error", "0.03", "--free-gain", "--json"))
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     assert report["sensors"] == [1, 2, 3, 4, 5, 6] and report["dof"] == 6 - 1 - 1
@@ -227,15 +226,15 @@ def test_fit_sensors_gains_and_warnings_in_json(files):
     assert len(report["gains"]["sensor"]) == 6 and report["gains"]["overall"] > 0
     assert isinstance(report["warnings"], list)
     assert report["warnings"] == []  # the right config, a good fit
-    result = runner.invoke(app, fit_args(files, files["peaks"], "-p",
-                                         "contact.axial_damping=1e-3:0:2e-3", "--json"))
+    result = invoke(*fit_args(files, files["peaks"], "-p",
+                              "contact.axial_damping=1e-3:0:2e-3", "--json"))
     warnings = json.loads(result.stdout)["warnings"]
     assert any("sits on its bound 0.002" in w for w in warnings)
     # A header naming another config, settings that differ, and the misfit they cause.
     other = files["folder"] / "other.toml"
     other.write_text(files["config"].read_text().replace("beads = 22", "beads = 25"))
-    result = runner.invoke(app, ["fit", str(files["peaks"]), "-c", str(other), "--workers", "1",
-                                 "-p", "contact.axial_damping=7e-3:0:0.05", "--json"])
+    result = invoke("fit", str(files["peaks"]), "-c", str(other), "--workers", "1",
+                    "-p", "contact.axial_damping=7e-3:0:0.05", "--json")
     assert result.exit_code == 0, result.output
     warnings = json.loads(result.stdout)["warnings"]
     assert any("header names config" in w and "other.toml" in w for w in warnings)
@@ -248,10 +247,10 @@ def test_fit_sensors_gains_and_warnings_in_json(files):
 
 def test_posterior_json_samples_and_corner_plot(files, tmp_path):
     chain, figure = tmp_path / "chain.csv", tmp_path / "fit.png"
-    result = runner.invoke(app, fit_args(files, files["peaks"], "-p",
-                                         "contact.axial_damping=5e-3:0:0.05", "--posterior",
-                                         "--steps", "6", "--walkers", "4", "--samples",
-                                         str(chain), "--plot", str(figure), "--json"))
+    result = invoke(*fit_args(files, files["peaks"], "-p",
+                              "contact.axial_damping=5e-3:0:0.05", "--posterior",
+                              "--steps", "6", "--walkers", "4", "--samples",
+                              str(chain), "--plot", str(figure), "--json"))
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     (param,) = report["parameters"]
@@ -271,7 +270,7 @@ def test_posterior_json_samples_and_corner_plot(files, tmp_path):
     (["--sensors", "1-30"], "--sensors: no data for sensor(s) 9"),
 ])
 def test_bad_fit_options_exit_2(files, extra, message):
-    result = runner.invoke(app, fit_args(files, files["peaks"], "-p", "contact.axial_damping",
-                                         *extra))
+    result = invoke(*fit_args(files, files["peaks"], "-p", "contact.axial_damping",
+                              *extra))
     assert result.exit_code == 2, result.output
     assert message in result.stderr

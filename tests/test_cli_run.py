@@ -1,12 +1,10 @@
 """granchan run: the summary marks unresolved sensors and digests many of them."""
 
 import numpy as np
-from typer.testing import CliRunner
 
-from granchan.cli import app
+from conftest import invoke
+
 from granchan.cli.run import DIGEST_SENSORS, sensor_rows
-
-runner = CliRunner()
 
 
 def test_a_digest_lists_the_first_every_kth_the_last_and_the_last_reached():
@@ -25,13 +23,13 @@ def test_run_summary_marks_sensors_the_wave_has_not_reached(tmp_path):
     config.write_text('[geometry]\nkind = "chain"\nbeads = 64\n[sensors]\nbeads = '
                       + str(list(range(1, 65))) + '\n[solver]\ndt = 1e-7\nduration = 2e-5\n'
                       '[output]\nxdmf = false\n')
-    out = runner.invoke(app, ["run", str(config), "-o", str(tmp_path / "run.h5")])
+    out = invoke("run", str(config), "-o", str(tmp_path / "run.h5"))
     assert out.exit_code == 0, out.output
     assert "not resolved" in out.output and "--all-sensors lists all" in out.output
     shown = [line for line in out.output.splitlines() if line.strip().startswith("│")]
     assert len(shown) <= DIGEST_SENSORS + 2
-    full = runner.invoke(app, ["run", str(config), "-o", str(tmp_path / "run.h5"),
-                               "--all-sensors"])
+    full = invoke("run", str(config), "-o", str(tmp_path / "run.h5"),
+                  "--all-sensors")
     assert full.exit_code == 0
     assert len([line for line in full.output.splitlines()
                 if line.strip().startswith("│")]) >= 64

@@ -1,13 +1,11 @@
 """Config validation: defaults, overrides, and one-line errors with exit code 2."""
 
 import pytest
-from typer.testing import CliRunner
 
-from granchan.cli import app
+from conftest import invoke
+
 from granchan.model.config import load_config, parse_override, parse_time
 from granchan.errors import ConfigError
-
-runner = CliRunner()
 
 
 def test_empty_config_is_the_papers_channel():
@@ -91,7 +89,7 @@ BAD = [
 @pytest.mark.parametrize("text, message", BAD, ids=[m.split(":")[0] for _, m in BAD])
 def test_bad_config_gives_one_line_error_and_exit_2(write_config, text, message):
     path = write_config(text)
-    result = runner.invoke(app, ["run", str(path), "-q", "-o", str(path.with_suffix(".h5"))])
+    result = invoke("run", str(path), "-q", "-o", str(path.with_suffix(".h5")))
     assert result.exit_code == 2, result.output
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
@@ -109,14 +107,14 @@ def test_bad_config_gives_one_line_error_and_exit_2(write_config, text, message)
 ])
 def test_bad_override_gives_one_line_error(write_config, override, message):
     path = write_config("")
-    result = runner.invoke(app, ["run", str(path), "-q", "--set", override])
+    result = invoke("run", str(path), "-q", "--set", override)
     assert result.exit_code == 2
     assert len(result.stderr.strip().splitlines()) == 1
     assert message in result.stderr
 
 
 def test_missing_config_file(tmp_path):
-    result = runner.invoke(app, ["run", str(tmp_path / "nope.toml")])
+    result = invoke("run", str(tmp_path / "nope.toml"))
     assert result.exit_code == 2
     assert "nope.toml: no such config file" in result.stderr
 

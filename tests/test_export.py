@@ -5,9 +5,9 @@ from xml.etree import ElementTree as ET
 import h5py
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from granchan.cli import app
+from conftest import invoke
+
 from granchan.model.config import load_config
 from granchan.io.export import export_run, write_xdmf
 from granchan.io.runfile import read_run, write_run
@@ -128,14 +128,13 @@ def test_lammps_csv_and_vtk_exports(run_file, tmp_path):
 
 
 def test_export_command(run_file, tmp_path):
-    runner = CliRunner()
-    ok = runner.invoke(app, ["export", str(run_file), "--format", "csv", "-o",
-                             str(tmp_path / "b.csv")])
+    ok = invoke("export", str(run_file), "--format", "csv", "-o",
+                str(tmp_path / "b.csv"))
     assert ok.exit_code == 0 and (tmp_path / "b.csv").exists()
-    bad = runner.invoke(app, ["export", str(run_file), "--format", "pdb"])
+    bad = invoke("export", str(run_file), "--format", "pdb")
     assert bad.exit_code == 2
     assert 'expected one of "xdmf", "lammps-dump", "csv", "vtk", got "pdb"' in bad.output
-    missing = runner.invoke(app, ["export", str(tmp_path / "none.h5"), "--format", "xdmf"])
+    missing = invoke("export", str(tmp_path / "none.h5"), "--format", "xdmf")
     assert missing.exit_code == 2
 
 

@@ -11,10 +11,10 @@ import math
 import numpy as np
 import pytest
 from PIL import Image
-from typer.testing import CliRunner
+
+from conftest import invoke
 
 from granchan.batch.cache import RunCache, run_key
-from granchan.cli import app
 from granchan.model.config import load_config
 from granchan.figures import FIGURES, figure_configs, make_figures
 from granchan.figures._style import plotted
@@ -23,7 +23,6 @@ from granchan.simulate import simulate
 
 SMALL = ("geometry.beads=12", "solver.duration=5e-4", "solver.dt=1e-7")
 BEAD_MASS = 28.2e-3
-runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
@@ -198,8 +197,8 @@ def test_measured_overlay_shows_trial_means(cache, tmp_path, fresh):
     seven = make_figures(["fig7"], cache, SMALL, measured)["fig7"].data["measured"]
     sim = make_figures(["fig7"], cache, SMALL)["fig7"].data["+ Rotational dissipation"]
     assert np.allclose(seven["speed"], sim["speed"], rtol=2e-2)
-    out = runner.invoke(app, ["plot", "fig4", "--measured", str(csv), "--cache",
-                              str(cache.directory), "-o", str(tmp_path)] + _sets())
+    out = invoke(*["plot", "fig4", "--measured", str(csv), "--cache",
+                   str(cache.directory), "-o", str(tmp_path)] + _sets())
     assert out.exit_code == 2 and "shows no measurements" in out.output, out.output
 
 
@@ -208,11 +207,11 @@ def _sets():
 
 
 def test_plot_cli_lists_writes_and_rejects(cache, tmp_path):
-    listed = runner.invoke(app, ["plot", "--list"])
+    listed = invoke("plot", "--list")
     assert listed.exit_code == 0
     assert all(name in listed.output for name in FIGURES)
-    made = runner.invoke(app, ["plot", "fig6", "fig10", "-o", str(tmp_path), "--format", "svg",
-                               "--cache", str(cache.directory), "-q"] + _sets())
+    made = invoke(*["plot", "fig6", "fig10", "-o", str(tmp_path), "--format", "svg",
+                    "--cache", str(cache.directory), "-q"] + _sets())
     assert made.exit_code == 0, made.output
     assert (tmp_path / "fig6.svg").read_text().lstrip().startswith("<?xml")
     assert (tmp_path / "fig10.svg").stat().st_size > 5000
@@ -220,7 +219,7 @@ def test_plot_cli_lists_writes_and_rejects(cache, tmp_path):
                           (["plot", "fig6", "--format", "jpg"], "--format"),
                           (["plot"], "name a figure"),
                           (["plot", "fig6", "--set", "contact.frction=1"], "frction")):
-        bad = runner.invoke(app, args + ["--cache", str(cache.directory)])
+        bad = invoke(*args + ["--cache", str(cache.directory)])
         assert bad.exit_code == 2, bad.output
         assert message in bad.output and "Traceback" not in bad.output
 

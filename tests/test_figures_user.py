@@ -3,23 +3,22 @@ a channel and a packing."""
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+
+from conftest import invoke
 
 from granchan.analysis import energy_series, wave_table
-from granchan.cli import app
 from granchan.figures.user import bead_force_map, parse_only, plot_runs
 from granchan.errors import InputError
 from granchan.io.contacts import read_contacts
 from granchan.io.runfile import read_run
 
-runner = CliRunner()
 FAST = ["--set", "solver.dt=1e-7", "--set", "solver.output_every=100", "--set",
         "output.xdmf=false", "-q"]
 
 
 def _run(tmp, config, name, *extra):
     path = tmp / f"{name}.h5"
-    result = runner.invoke(app, ["run", config, "-o", str(path), *FAST, *extra])
+    result = invoke("run", config, "-o", str(path), *FAST, *extra)
     assert result.exit_code == 0, result.output
     return path
 
@@ -40,28 +39,28 @@ def runs(tmp_path_factory):
 
 @pytest.mark.parametrize("kind", ["chain", "channel", "packing"])
 def test_plot_run_writes_every_plot(runs, kind, tmp_path):
-    result = runner.invoke(app, ["plot", str(runs[kind]), "-o", str(tmp_path)])
+    result = invoke("plot", str(runs[kind]), "-o", str(tmp_path))
     assert result.exit_code == 0, result.output
     for name in ("traces", "map", "peaks", "energy"):
         assert (tmp_path / f"{name}.png").stat().st_size > 10_000, name
 
 
 def test_only_and_overlay(runs, tmp_path):
-    result = runner.invoke(app, ["plot", str(runs["chain"]), str(runs["chain-contacts"]),
-                                 "-o", str(tmp_path), "--only", "peaks,map", "--format", "svg"])
+    result = invoke("plot", str(runs["chain"]), str(runs["chain-contacts"]),
+                    "-o", str(tmp_path), "--only", "peaks,map", "--format", "svg")
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map.svg", "peaks.svg"]
 
 
 def test_run_files_and_figure_names_do_not_mix(runs):
-    result = runner.invoke(app, ["plot", str(runs["chain"]), "fig6"])
+    result = invoke("plot", str(runs["chain"]), "fig6")
     assert result.exit_code == 2
     assert "not both: fig6" in result.stderr
-    bad = runner.invoke(app, ["plot", str(runs["chain"]), "--only", "trace"])
+    bad = invoke("plot", str(runs["chain"]), "--only", "trace")
     assert bad.exit_code == 2 and "--only" in bad.stderr and "'trace'" in bad.stderr
     with pytest.raises(InputError):
         parse_only("maps")
-    ignored = runner.invoke(app, ["plot", str(runs["chain"]), "--set", "striker.velocity=2"])
+    ignored = invoke("plot", str(runs["chain"]), "--set", "striker.velocity=2")
     assert ignored.exit_code == 2 and "--set: only for the paper's figures" in ignored.stderr
 
 

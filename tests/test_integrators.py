@@ -4,12 +4,10 @@ import h5py
 import numba
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from conftest import STEEL_M, run_text
+from conftest import STEEL_M, invoke, run_text
 
 import granchan.loop as loop_module
-from granchan.cli import app
 from granchan.model.config import load_config
 from granchan.errors import ConfigError
 from granchan.model.geometry import build_packing
@@ -174,13 +172,13 @@ def test_run_file_records_integrator_and_threads(tmp_path):
 def test_cli_threads_option(tmp_path, write_config):
     config = write_config(WIDE)
     out = tmp_path / "t.h5"
-    result = CliRunner().invoke(app, ["run", str(config), "-q", "-o", str(out), "--threads", "2",
-                                      "--set", "solver.duration=1e-5"])
+    result = invoke("run", str(config), "-q", "-o", str(out), "--threads", "2",
+                    "--set", "solver.duration=1e-5")
     assert result.exit_code == 0, result.output
     with h5py.File(out) as f:
         assert f.attrs["threads"] == min(2, numba.config.NUMBA_NUM_THREADS)
         assert f.attrs["integrator"] == "rk4"
-    bad = CliRunner().invoke(app, ["run", str(config), "-q", "--threads", "0"])
+    bad = invoke("run", str(config), "-q", "--threads", "0")
     assert bad.exit_code == 2
 
 

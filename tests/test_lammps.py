@@ -12,10 +12,10 @@ import shutil
 import h5py
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+
+from conftest import invoke
 
 from granchan.analysis import find_peaks
-from granchan.cli import app
 from granchan.io import lammps_deck
 from granchan.io.lammps import lammps_experiment, read_lammps_output
 from granchan.io.runfile import read_run
@@ -148,8 +148,7 @@ def test_bead_wall_collision_matches_granchan(tmp_path, normal):
 @needs_lammps
 def test_cli_writes_run_file_readable_by_analysis(tmp_path, write_config):
     config = write_config(_pair())
-    runner = CliRunner()
-    result = runner.invoke(app, ["lammps", str(config), "-o", str(tmp_path / "out"), "--run"])
+    result = invoke("lammps", str(config), "-o", str(tmp_path / "out"), "--run")
     assert result.exit_code == 0, result.output
     run = read_run(tmp_path / "out" / "lammps.h5")
     assert run.attrs["engine"] == "lammps" and run.attrs["mpi_ranks"] == 1
@@ -157,19 +156,18 @@ def test_cli_writes_run_file_readable_by_analysis(tmp_path, write_config):
     kinetic = run.energy["translational_kinetic"]
     assert kinetic[0] == pytest.approx(0.5 * 28.2e-3 * 0.55**2, rel=1e-12)
     assert kinetic[-1] < kinetic[0]  # damping removed energy
-    waves = runner.invoke(app, ["waves", str(tmp_path / "out" / "lammps.h5")])
+    waves = invoke("waves", str(tmp_path / "out" / "lammps.h5"))
     assert waves.exit_code == 0, waves.output
 
 
 def test_cli_bad_ranks_and_missing_lammps(tmp_path, write_config, monkeypatch):
     config = write_config(_pair())
-    runner = CliRunner()
-    bad = runner.invoke(app, ["lammps", str(config), "-o", str(tmp_path / "a"), "--np", "0"])
+    bad = invoke("lammps", str(config), "-o", str(tmp_path / "a"), "--np", "0")
     assert bad.exit_code == 2
     assert "--np" in bad.output and "Traceback" not in bad.output
     assert not (tmp_path / "a").exists()
     monkeypatch.setenv("GRANCHAN_LMP", "no-such-lammps-binary")
-    missing = runner.invoke(app, ["lammps", str(config), "-o", str(tmp_path / "b"), "--run"])
+    missing = invoke("lammps", str(config), "-o", str(tmp_path / "b"), "--run")
     assert missing.exit_code == 3
     assert "LAMMPS not found" in missing.output
     assert (tmp_path / "b" / "in.granchan").exists()  # the deck is there to run elsewhere

@@ -5,16 +5,15 @@ import dataclasses
 import h5py
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+
+from conftest import invoke
 
 import granchan
-from granchan.cli import app
 from granchan.model.config import load_config
 from granchan.errors import InputError
 from granchan.kernels.dem import ENERGY_TERMS
 from granchan.io.runfile import read_run
 
-runner = CliRunner()
 
 SHORT = """
 [geometry]
@@ -28,14 +27,10 @@ sensor_every = 2
 """
 
 
-def run_cli(config, out, *extra):
-    return runner.invoke(app, ["run", str(config), "-o", str(out), *extra])
-
-
 def test_run_file_layout(write_config, tmp_path):
     config = write_config(SHORT)
     out = tmp_path / "short.h5"
-    result = run_cli(config, out)
+    result = invoke("run", config, "-o", out)
     assert result.exit_code == 0, result.output
     assert "peak force" in result.output and "closure error" in result.output
     with h5py.File(out) as f:
@@ -67,8 +62,8 @@ def test_run_file_layout(write_config, tmp_path):
 def test_same_config_gives_the_same_data(write_config, tmp_path):
     config = write_config(SHORT)
     first, second = tmp_path / "a.h5", tmp_path / "b.h5"
-    assert run_cli(config, first, "-q").exit_code == 0
-    assert run_cli(config, second, "-q").exit_code == 0
+    assert invoke("run", config, "-o", first, "-q").exit_code == 0
+    assert invoke("run", config, "-o", second, "-q").exit_code == 0
     a, b = read_run(first), read_run(second)
     np.testing.assert_array_equal(a.sensor_force, b.sensor_force)
     np.testing.assert_array_equal(a.position, b.position)
@@ -81,7 +76,7 @@ def test_same_config_gives_the_same_data(write_config, tmp_path):
 def test_restitution_and_axial_damping_both_recorded(write_config, tmp_path):
     config = write_config(SHORT + "[contact]\nrestitution = 0.95\n")
     out = tmp_path / "e.h5"
-    assert run_cli(config, out, "-q").exit_code == 0
+    assert invoke("run", config, "-o", out, "-q").exit_code == 0
     attrs = read_run(out).attrs
     assert attrs["restitution"] == pytest.approx(0.95, abs=1e-9)
     assert attrs["axial_damping"] > 0
@@ -90,7 +85,7 @@ def test_restitution_and_axial_damping_both_recorded(write_config, tmp_path):
 def test_unstable_run_stops_with_advice_and_keeps_what_it_had(write_config, tmp_path):
     config = write_config(SHORT.replace("dt = 1e-7", "dt = 2e-5") + "[striker]\nvelocity = 5.0\n")
     out = tmp_path / "bad.h5"
-    result = run_cli(config, out)
+    result = invoke("run", config, "-o", out)
     assert result.exit_code == 3
     assert "smaller solver.dt" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
@@ -109,7 +104,7 @@ def test_unstable_run_at_an_output_step_keeps_only_written_states(write_config, 
         "output_every = 50", "output_every = 1").replace("sensor_every = 2", "sensor_every = 1")
         + "[striker]\nvelocity = 5.0\n")
     out = tmp_path / "bad1.h5"
-    assert run_cli(config, out, "-q").exit_code == 3
+    assert invoke("run", config, "-o", out, "-q").exit_code == 3
     run = read_run(out)
     assert len(run.time) == len(run.sensor_time) == run.attrs["steps"]
     assert np.all(np.any(run.position != 0, axis=(1, 2)))
@@ -131,7 +126,7 @@ def test_not_a_run_file(tmp_path):
 def test_run_file_missing_a_group_names_it(write_config, tmp_path):
     config = write_config(SHORT)
     out = tmp_path / "cut.h5"
-    assert run_cli(config, out, "-q").exit_code == 0
+    assert invoke("run", config, "-o", out, "-q").exit_code == 0
     with h5py.File(out, "a") as f:
         del f["sensors/force"]
     with pytest.raises(InputError, match="missing /sensors/force"):

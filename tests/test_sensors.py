@@ -5,11 +5,11 @@ import json
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+
+from conftest import invoke
 
 from granchan.analysis import wave_table
 from granchan.analysis.sensors import parse_sensors, select_sensors
-from granchan.cli import app
 from granchan.errors import ConfigError
 from granchan.io.runfile import write_run
 from granchan.model.config import load_config
@@ -57,9 +57,9 @@ def test_selected_table_keeps_neighbouring_intervals_only(run_file):
 
 
 def test_waves_command_takes_sensors(run_file):
-    result = CliRunner().invoke(app, ["waves", str(run_file), "--sensors", "1-4", "--json"])
+    result = invoke("waves", str(run_file), "--sensors", "1-4", "--json")
     assert result.exit_code == 0, result.output
     (entry,) = json.loads(result.stdout)["runs"]
     assert len(entry["peak_force"]) == 4 and len(entry["speed"]) == 3
-    result = CliRunner().invoke(app, ["waves", str(run_file), "--sensors", "x"])
+    result = invoke("waves", str(run_file), "--sensors", "x")
     assert result.exit_code == 2 and "--sensors" in result.stderr

@@ -6,9 +6,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from granchan.cli import app
+from conftest import invoke
+
 from granchan.cli.run import run_experiment
 from granchan.errors import ConfigError
 from granchan.kernels.dem import ENERGY_TERMS
@@ -158,10 +158,9 @@ def test_resume_skips_finished_points(tmp_path):
 
 
 def test_an_invalid_point_fails_alone_with_a_clear_message(tmp_path):
-    runner = CliRunner()
-    result = runner.invoke(app, ["sweep", str(CONFIG), "--vary", "contact.friction=0.1,-1,0.2",
-                                 *sum((["--set", s] for s in SHORT), []), "-o", str(tmp_path),
-                                 "--workers", "1"])
+    result = invoke("sweep", str(CONFIG), "--vary", "contact.friction=0.1,-1,0.2",
+                    *sum((["--set", s] for s in SHORT), []), "-o", str(tmp_path),
+                    "--workers", "1")
     assert result.exit_code == 2, result.output
     assert ("point 1 (contact.friction=-1): --vary contact.friction: expected a value >= 0, "
             "got -1") in result.stderr
@@ -173,10 +172,10 @@ def test_an_invalid_point_fails_alone_with_a_clear_message(tmp_path):
 
 
 def test_cli_zip_sweep(tmp_path):
-    result = CliRunner().invoke(app, ["sweep", str(CONFIG), "--zip", "-q", "-o", str(tmp_path),
-                                      "--vary", "striker.velocity=0.5,1",
-                                      "--vary", "contact.friction=0.1:0.2:2",
-                                      *sum((["--set", s] for s in SHORT), []), "--workers", "1"])
+    result = invoke("sweep", str(CONFIG), "--zip", "-q", "-o", str(tmp_path),
+                    "--vary", "striker.velocity=0.5,1",
+                    "--vary", "contact.friction=0.1:0.2:2",
+                    *sum((["--set", s] for s in SHORT), []), "--workers", "1")
     assert result.exit_code == 0, result.output
     rows = read_index(tmp_path)
     assert [(r["striker.velocity"], r["contact.friction"]) for r in rows] == \
