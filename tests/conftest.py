@@ -6,6 +6,7 @@ from typer.testing import CliRunner
 
 from granchan.cli import app
 from granchan.model.config import load_config
+from granchan.model.geometry import build_packing
 from granchan.simulate import simulate
 
 STEEL_R = 9.525e-3
@@ -42,3 +43,17 @@ RUNNER = CliRunner()
 def invoke(*args, **options):
     """Run `granchan ARGS...` in-process; paths and numbers are passed as their str()."""
     return RUNNER.invoke(app, [str(a) for a in args], **options)
+
+
+def hex_packing(rows, columns, extra=""):
+    """The packing of a `kind = "hex-packing"` config of rows x columns steel beads."""
+    return build_packing(load_config(text=f'[geometry]\nkind = "hex-packing"\nrows = {rows}\n'
+                                          f'columns = {columns}\n{extra}'))
+
+
+def pair_gaps(packing):
+    """Surface gaps of every pair (i < j) of steel beads [m]: (i, j, gap)."""
+    pos = packing.position
+    dist = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+    i, j = np.triu_indices(len(pos), 1)
+    return i, j, dist[i, j] - 2 * STEEL_R

@@ -1,4 +1,4 @@
-"""Packings beyond the paper: hex patterns, square, dimer/tapered/disordered chains, strikers.
+"""granchan.model.geometry: packings beyond the paper: hex patterns, hex-packing, square, dimer/tapered/disordered chains, strikers.
 
 Geometry tests check positions against closed forms (touching neighbours, no
 overlap, walls touching the widest rows). The dimer and tapered tests are
@@ -20,7 +20,9 @@ import math
 import numpy as np
 import pytest
 
-from granchan.model.config import load_config
+from conftest import hex_packing, pair_gaps, run_text
+
+from granchan.model.config import hex_packing_beads, load_config
 from granchan.model.contact import HERTZ, pair_coefficients
 from granchan.errors import ConfigError
 from granchan.model.geometry import build_packing
@@ -294,3 +296,83 @@ def test_tapered_chain_mitigates_the_shock():
     # the force decays at least as fast as the BCA's two-body estimate A^0.4 (5/4 mu v^2)^0.6
     hertz_bca = gain_bca**1.2 * (m[11] / m[10]) ** 0.6 * (0.95 ** 0.2)
     assert per_bead_factor(force) < hertz_bca
+
+
+# kind = "hex-packing": a rectangular hexagonal packing, the 1-2-1 channel widened
+
+def test_two_rows_is_the_hex_channel_bead_for_bead():
+    channel = build_packing(load_config(text='[geometry]\nkind = "hex-channel"\nbeads = 36\n'
+                                             'end = "wall"'))
+    hexp = hex_packing(2, 24, 'end = "wall"')
+    for name in ("position", "velocity", "radius", "mass", "wall_point", "wall_normal",
+                 "wall_normal_compliance", "sensors"):
+        assert np.array_equal(getattr(channel, name), getattr(hexp, name)), name
+
+
+@pytest.mark.parametrize("rows, columns", [(3, 7), (4, 6), (5, 1), (6, 9)])
+def test_beads_touch_their_lattice_neighbours_and_the_walls(rows, columns):
+    pk = hex_packing(rows, columns)
+    assert pk.size == 1 + hex_packing_beads(rows, columns)
+    i, j, gap = pair_gaps(pk)
+    assert gap.min() > -1e-12 * R  # nothing overlaps
+    touching = np.abs(gap) < 1e-12 * R
+    beads = (i > 0) & touching
+    # interior beads of a hexagonal packing have six neighbours, none more
+    degree = np.bincount(np.concatenate([i[beads], j[beads]]), minlength=pk.size)
+    assert degree[1:].max() <= 6
+    # the striker touches the centre bead (rows even) or the two centre beads (rows odd)
+    assert np.count_nonzero(touching & (i == 0)) == (1 if rows % 2 == 0 else 2)
+    # side walls at y = +-rows R touch the wide columns' outer beads
+    y = pk.position[1:, 1]
+    assert np.allclose(pk.wall_point[:, 1], [rows * R, -rows * R])
+    wide_edges = np.count_nonzero(np.isclose(np.abs(y), (rows - 1) * R, rtol=0, atol=1e-12 * R))
+    assert wide_edges == 2 * (columns // 2)
+    assert np.abs(y).max() <= (rows - 1) * R * (1 + 1e-12)
+
+
+def test_sensors_are_the_centre_line_beads_in_order():
+    for rows in (3, 4):
+        pk = hex_packing(rows, 8)
+        on_axis = 1 + np.flatnonzero(pk.position[1:, 1] == 0.0)
+        assert np.array_equal(pk.sensors, on_axis)
+        assert len(pk.sensors) == 4 and np.all(np.diff(pk.position[pk.sensors, 0]) > 0)
+
+
+def test_a_million_bead_packing_builds_in_linear_time():
+    pk = hex_packing(200, 5000)  # ~10^6 beads, vectorised: seconds, not minutes
+    assert pk.size == 1 + hex_packing_beads(200, 5000) > 990_000
+    assert pk.position.shape == (pk.size, 2) and len(pk.sensors) == 2500
+
+
+@pytest.mark.parametrize("text, message", [
+    ('kind = "chain"\nrows = 3', 'geometry.rows: only used with kind = "hex-packing"'),
+    ('kind = "hex-packing"\nbeads = 12', 'geometry.beads: not used with kind = "hex-packing"'),
+    ('kind = "hex-packing"\nrows = 1', "geometry.rows: expected a value >= 2, got 1"),
+    ('kind = "hex-packing"\ncolumns = 0', "geometry.columns: expected a value >= 1, got 0"),
+    ('kind = "hex-packing"\nrows = 3\ncolumns = 2\n[sensors]\nbeads = [6]',
+     "sensors.beads: bead 6 does not exist; expected numbers 1..5"),
+])
+def test_hex_packing_config_errors_are_one_line(text, message):
+    with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("(", r"\(")):
+        load_config(text="[geometry]\n" + text)
+
+
+def test_resolved_config_loads_back_equal():
+    cfg = load_config(text='[geometry]\nkind = "hex-packing"\nrows = 5\ncolumns = 7')
+    assert load_config(text=cfg.toml).resolved == cfg.resolved
+    assert cfg.geometry.beads is None and cfg.geometry.rows == 5
+
+
+def test_wide_packing_is_mirror_symmetric_and_its_ledger_closes():
+    result = run_text('[geometry]\nkind = "hex-packing"\nrows = 3\ncolumns = 10\n'
+                      '[solver]\ndt = 1e-7\nduration = 3e-4\noutput_every = 3000')
+    assert result.complete and result.closure_error < 1e-6
+    pos0, pos = result.packing.position, result.position[-1]
+    # pair each bead with its mirror image y -> -y
+    mirror = np.array([np.flatnonzero((pos0[:, 0] == x) & (pos0[:, 1] == -y))[0]
+                       for x, y in pos0])
+    moved = pos - pos0
+    assert np.abs(moved).max() > 1e-6 * R  # the wave went through
+    assert np.allclose(moved[:, 0], moved[mirror, 0], rtol=0, atol=1e-9 * R)
+    assert np.allclose(moved[:, 1], -moved[mirror, 1], rtol=0, atol=1e-9 * R)
+    assert result.sensor_force[:, 0].max() > 50.0  # N: the first centre bead was loaded

@@ -1,9 +1,13 @@
-"""Two-body collisions against analytic results: Hertz, Tsuji, Coulomb sliding."""
+"""granchan.kernels.law, the contact law: two-body collisions against analytic results
+(Hertz, Tsuji, Coulomb sliding), and the law evaluated directly."""
+
+import math
 
 import numpy as np
 import pytest
 from scipy.integrate import quad
 
+from granchan.kernels import law
 from granchan.model.contact import damping_from_restitution, restitution_from_damping
 
 from conftest import STEEL_M, STEEL_R, hertz_coefficient, run_text
@@ -133,3 +137,41 @@ def test_gross_sliding_impulse_is_friction_times_normal_impulse(wall, an):
     # every joule is booked: sliding loss dominates the ledger
     assert result.closure_error < 1e-6
     assert result.energy["friction_loss"][-1] > 0
+
+
+HERTZ_ONLY = (math.inf, 0.0, 0.0, 0.0)  # Thornton columns d_y, F_y, k_p, c_r of a Hertz contact
+
+
+def test_pair_law_is_hertz_on_a_head_on_pair():
+    # two beads on the x axis overlapping by d: f_n = A d^1.5 along x, no torque
+    radius, d, hertz = 1e-3, 1e-6, 1e10
+    touch, overlap, fx, fy, torque_i, torque_j, *_ = law.pair_law(
+        2 * radius - d, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, radius, radius, hertz, 0.0, 0.0,
+        0.0, 0.0, *HERTZ_ONLY, True, False, False, False)
+    assert touch and overlap == pytest.approx(d, rel=1e-9)
+    assert fx == pytest.approx(hertz * d ** 1.5, rel=1e-9)
+    assert fy == 0.0 and torque_i == 0.0 and torque_j == 0.0
+
+
+def test_laws_of_open_contacts_are_zero_and_finite():
+    apart = law.pair_law(3e-3, 1e-3, 1.0, -2.0, 5.0, 7.0, 1e-7, 0.0, 1e-3, 1e-3, 1e10, 1e8,
+                         1.0, 1.0, 0.3, *HERTZ_ONLY, True, True, True, True)
+    wall = law.wall_law(0.0, 2e-3, 1.0, -2.0, 5.0, 1e-7, 0.0, 1e-3, 0.0, 0.0, 0.0, 1.0, 1e10,
+                        1e8, 1.0, 1.0, 0.3, *HERTZ_ONLY, True, True, True, True)
+    for result in (apart, wall):
+        assert result[0] is False
+        assert result[6] == 1e-7  # the slip is left as it was
+        assert all(v == 0.0 and math.isfinite(v) for k, v in enumerate(result[1:]) if k != 5)
+
+
+def test_coulomb_truncation_books_the_removed_spring_energy():
+    # a sliding wall contact: the slip is cut to mu f_n / K, the energy removed booked
+    radius, d, hertz, k_coef, mu = 1e-3, 1e-6, 1e10, 1e9, 0.1
+    slip = 1e-5
+    result = law.wall_law(0.0, radius - d, 0.0, 0.0, 0.0, slip, 0.0, radius, 0.0, 0.0, 0.0,
+                          1.0, hertz, k_coef, 0.0, 0.0, mu, *HERTZ_ONLY, True, False, True,
+                          False)
+    stiffness = k_coef * math.sqrt(d)
+    limit = mu * hertz * d ** 1.5 / stiffness
+    assert result[6] == pytest.approx(limit, rel=1e-12)
+    assert result[8] == pytest.approx(0.5 * stiffness * (slip ** 2 - limit ** 2), rel=1e-12)
