@@ -13,6 +13,37 @@ STEEL_R = 9.525e-3
 STEEL_E = 210e9
 STEEL_NU = 0.27
 STEEL_M = 28.2e-3
+STEEL_DENSITY = STEEL_M / (4 / 3 * np.pi * STEEL_R**3)
+
+# a damped axial 22-bead chain: the case of the fit CLI and posterior tests
+CHAIN22 = """
+[geometry]
+kind = "chain"
+beads = 22
+[contact]
+tangential = false
+axial_damping = 6.313e-3
+[solver]
+dt = 1e-7
+duration = 0.8e-3
+output_every = 1000
+"""
+
+# rows = 3 columns = 8 with an end wall, a fast striker: sliding contacts,
+# wall contacts, contacts that open, and contact-list rebuilds
+WIDE_PACKING = """
+[geometry]
+kind = "hex-packing"
+rows = 3
+columns = 8
+end = "wall"
+[striker]
+velocity = 10.0
+[solver]
+dt = 2e-7
+duration = 4e-4
+output_every = 100
+"""
 
 
 def hertz_coefficient(radius=STEEL_R, youngs=STEEL_E, poisson=STEEL_NU):

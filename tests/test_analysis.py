@@ -21,9 +21,10 @@ from granchan.kernels.dem import ENERGY_TERMS
 from granchan.io.runfile import read_run, write_run
 from granchan.simulate import simulate
 
-from conftest import STEEL_E, STEEL_M, STEEL_NU, STEEL_R, hertz_coefficient, run_text
+from conftest import (STEEL_DENSITY, STEEL_E, STEEL_M, STEEL_NU, STEEL_R, hertz_coefficient,
+                      run_text)
 
-DENSITY = STEEL_M / (4 / 3 * np.pi * STEEL_R**3)
+DENSITY = STEEL_DENSITY
 
 
 # --------------------------------------------------------------------------

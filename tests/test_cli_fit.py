@@ -6,24 +6,12 @@ import re
 
 import pytest
 
-from conftest import invoke
+from conftest import CHAIN22, invoke
 
 from granchan.model.config import load_config
 from granchan.io.measured import read_measured
 
 
-CHAIN = """
-[geometry]
-kind = "chain"
-beads = 22
-[contact]
-tangential = false
-axial_damping = 6.313e-3
-[solver]
-dt = 1e-7
-duration = 0.8e-3
-output_every = 1000
-"""
 SENSORS = 8  # beads 1, 4, ..., 22
 
 
@@ -32,7 +20,7 @@ def files(tmp_path_factory):
     """A config and synthetic waveform and peaks files made by `granchan synth`."""
     folder = tmp_path_factory.mktemp("fit")
     config = folder / "chain.toml"
-    config.write_text(CHAIN)
+    config.write_text(CHAIN22)
     paths = {"config": config, "folder": folder}
     for name, extra in (("waves", []), ("peaks", ["--peaks"]),
                         ("volts", ["--peaks", "--calibration", "50"])):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import invoke
+from conftest import STEEL_M, invoke
 
 from granchan.batch.cache import RunCache, run_key
 from granchan.model.config import load_config
@@ -22,7 +22,7 @@ from granchan.io.runfile import read_run, write_run
 from granchan.simulate import simulate
 
 SMALL = ("geometry.beads=12", "solver.duration=5e-4", "solver.dt=1e-7")
-BEAD_MASS = 28.2e-3
+BEAD_MASS = STEEL_M
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,5 @@
-"""granchan.model.geometry: packings beyond the paper: hex patterns, hex-packing, square, dimer/tapered/disordered chains, strikers.
+"""granchan.model.geometry: packings beyond the paper: hex patterns, hex-packing,
+square, dimer/tapered/disordered chains, strikers.
 
 Geometry tests check positions against closed forms (touching neighbours, no
 overlap, walls touching the widest rows). The dimer and tapered tests are
@@ -20,7 +21,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import hex_packing, pair_gaps, run_text
+from conftest import STEEL_DENSITY, STEEL_R, hex_packing, pair_gaps, run_text
 
 from granchan.model.config import hex_packing_beads, load_config
 from granchan.model.contact import HERTZ, pair_coefficients
@@ -28,8 +29,8 @@ from granchan.errors import ConfigError
 from granchan.model.geometry import build_packing
 from granchan.simulate import simulate
 
-R = 9.525e-3
-RHO = 28.2e-3 / (4.0 / 3.0 * math.pi * R**3)
+R = STEEL_R
+RHO = STEEL_DENSITY
 UNDAMPED_1D = """
 [contact]
 tangential = false

@@ -1,4 +1,5 @@
-"""granchan.kernels.neighbors: contact lists equal brute force, and follow contacts through rebuilds."""
+"""granchan.kernels.neighbors: contact lists equal brute force and follow contacts through
+rebuilds."""
 
 import numpy as np
 import pytest

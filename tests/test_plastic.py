@@ -6,6 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from conftest import STEEL_E, STEEL_M, STEEL_NU, STEEL_R
+
 from granchan.errors import ConfigError
 from granchan.io.runfile import read_run, write_run
 from granchan.model.config import load_config
@@ -13,7 +15,7 @@ from granchan.model.geometry import build_packing
 from granchan.model.plastic import restitution, unloading_radius, yield_point, yield_velocity
 from granchan.simulate import ensemble_supported, simulate
 
-E, NU, R, M = 210e9, 0.27, 9.525e-3, 28.2e-3  # the paper's chrome-steel bead
+E, NU, R, M = STEEL_E, STEEL_NU, STEEL_R, STEEL_M  # the paper's chrome-steel bead
 P_Y = 3.2e9  # 1.6 x 2 GPa (configs/*-plastic: hardened AISI 52100)
 WALL_MODULUS = E / (1.0 - NU**2)  # bead on a rigid wall: 1/E* = (1 - nu^2)/E, R* = R, m* = m
 

@@ -5,6 +5,8 @@ about +-1 standard error), evaluate its walkers in batches, and save its chain."
 import numpy as np
 import pytest
 
+from conftest import CHAIN22
+
 from granchan.errors import ConfigError
 from granchan.fitting.fit import fit
 from granchan.fitting.parameters import parse_parameter
@@ -16,23 +18,10 @@ from granchan.io.atomic import write_text
 from granchan.io.measured import read_measured
 from granchan.model.config import load_config
 
-CHAIN = """
-[geometry]
-kind = "chain"
-beads = 22
-[contact]
-tangential = false
-axial_damping = 6.313e-3
-[solver]
-dt = 1e-7
-duration = 0.8e-3
-output_every = 1000
-"""
-
 
 @pytest.fixture(scope="module")
 def fitted(tmp_path_factory):
-    config = load_config(text=CHAIN, name="chain22")
+    config = load_config(text=CHAIN22, name="chain22")
     path = write_text(tmp_path_factory.mktemp("post") / "m.csv",
                       synthesize(config, peaks=True, seed=3))
     problem = FitProblem(config, read_measured(path))

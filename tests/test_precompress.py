@@ -11,13 +11,15 @@ import math
 import numpy as np
 import pytest
 
+from conftest import STEEL_E, STEEL_M, STEEL_NU, STEEL_R
+
 from granchan.model.config import load_config
 from granchan.errors import ConfigError
 from granchan.model.geometry import build_packing
 from granchan.model.precompress import linear_sound_speed, precompress, solve_chain, solve_packing
 from granchan.simulate import simulate
 
-R, E, NU, M = 9.525e-3, 210e9, 0.27, 28.2e-3
+R, E, NU, M = STEEL_R, STEEL_E, STEEL_NU, STEEL_M
 A = math.sqrt(2 * R) * E / (3 * (1 - NU**2))           # Eq 4
 A_WALL = 2 * math.sqrt(R) * E / (3 * (1 - NU**2))      # Eq 15
 AT_REST = """

@@ -7,7 +7,7 @@ import numba
 import numpy as np
 import pytest
 
-from conftest import STEEL_M, STEEL_R, invoke, run_text
+from conftest import STEEL_M, STEEL_R, WIDE_PACKING, invoke, run_text
 
 import granchan.loop as loop_module
 from granchan.model.config import load_config
@@ -27,21 +27,7 @@ duration = 6e-4
 output_every = 400
 """
 
-# rows = 3 columns = 8 with an end wall, a fast striker: sliding contacts,
-# wall contacts, contacts that open, and contact-list rebuilds
-WIDE = """
-[geometry]
-kind = "hex-packing"
-rows = 3
-columns = 8
-end = "wall"
-[striker]
-velocity = 10.0
-[solver]
-dt = 2e-7
-duration = 4e-4
-output_every = 100
-"""
+WIDE = WIDE_PACKING
 
 VERLET = ["solver.integrator=verlet"]
 THREADED = ["solver.threads=2"]

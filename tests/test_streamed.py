@@ -12,6 +12,8 @@ import h5py
 import numpy as np
 import pytest
 
+from conftest import WIDE_PACKING
+
 from granchan.errors import ConfigError, InputError, Interrupted
 from granchan.io.checkpoint import checkpoint_path, partial_path
 from granchan.io.runfile import read_run, write_run
@@ -22,20 +24,7 @@ from granchan.streamed import run_to_file
 ROOT = Path(__file__).resolve().parent.parent
 
 # a hex packing hit hard enough that its contact lists are rebuilt during the run
-WIDE = """
-[geometry]
-kind = "hex-packing"
-rows = 3
-columns = 8
-end = "wall"
-[striker]
-velocity = 10.0
-[solver]
-dt = 2e-7
-duration = 4e-4
-output_every = 100
-sensor_every = 3
-"""
+WIDE = WIDE_PACKING + "sensor_every = 3\n"
 
 
 def datasets(path):
