@@ -41,3 +41,36 @@ def test_ctrl_c_stops_a_fit_and_its_workers(tmp_path):
     alive = [p for p in workers if os.path.exists(f"/proc/{p}")
              and "zombie" not in Path(f"/proc/{p}/status").read_text().lower()]
     assert alive == []
+
+
+def test_the_pool_reports_its_simulations_before_each_batch():
+    from granchan.fitting.pool import SimulationPool
+    from granchan.model.config import load_config
+
+    config = load_config(text='[geometry]\nkind = "chain"\nbeads = 4\n[contact]\n'
+                         'tangential = false\n[solver]\nduration = 2e-5\n')
+    seen = []
+    with SimulationPool(workers=1, progress=seen.append) as pool:
+        pool.simulate_batch([config])
+        pool.simulate_batch([config, config])
+    assert seen == [1, 3] and pool.simulations == 3
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_fit_shows_its_simulations_live_unless_quiet(monkeypatch, quiet):
+    import io
+
+    from rich.console import Console
+
+    from conftest import invoke
+    from granchan.cli import progress
+
+    screen = io.StringIO()
+    monkeypatch.setattr(progress, "console", Console(file=screen, force_terminal=True,
+                                                     width=80))
+    result = invoke("fit", ROOT / "examples/measured-chain.csv", "--config",
+                    ROOT / "configs/chain64.toml", "-p", "contact.axial_damping=6e-3:0:0.05",
+                    "--workers", "1", "--max-simulations", "4", "--json",
+                    *(["--quiet"] if quiet else []))
+    assert result.exit_code == 0, result.output
+    assert ("simulations" in screen.getvalue()) is not quiet

@@ -28,6 +28,7 @@ from granchan.fitting.synth import DEFAULT_EVERY, DEFAULT_JITTER, synthesize
 from granchan.io.atomic import write_text
 from granchan.io.measured import parse_calibration, read_measured
 from granchan.model.config import load_config, parse_time
+from granchan.cli.progress import count_progress
 
 ALIGN = ("none", "first-peak")
 
@@ -77,6 +78,7 @@ def fit_cli(
     plot: Path = typer.Option(None, "--plot", help="Write a figure (PNG, PDF, SVG); with "
                               "--posterior also a corner plot NAME-corner.EXT."),
     as_json: bool = typer.Option(False, "--json", help="Print the results as JSON."),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="No live progress on stderr."),
 ):
     """Fit config constants to MEASURED sensor data; report values with uncertainties."""
     # Long only because typer's signature lists every option; the body parses, calls
@@ -103,17 +105,19 @@ def fit_cli(
                          align=align == "first-peak", spread=spread,
                          calibration=Calibration(gain_error, free_gain), sensors=chosen)
     result, chain = None, None
-    if parameters:
-        result = fit(problem, parameters, workers=workers, max_simulations=max_simulations,
-                     profile=scan, scheduler=scheduler)
-        prof, simulations, wall = result.profile, result.simulations, result.wall_time
-        if posterior:
-            chain = sample_posterior(problem, result, steps=steps, walkers=walkers,
-                                     workers=workers, scheduler=scheduler)
-            simulations, wall = simulations + chain.simulations, wall + chain.wall_time
-    else:
-        prof, simulations, wall = profile_scan(problem, *scan, workers=workers,
-                                               scheduler=scheduler)
+    with count_progress("fit", not quiet) as progress:
+        if parameters:
+            result = fit(problem, parameters, workers=workers, max_simulations=max_simulations,
+                         profile=scan, scheduler=scheduler, progress=progress)
+            prof, simulations, wall = result.profile, result.simulations, result.wall_time
+            if posterior:
+                chain = sample_posterior(problem, result, steps=steps, walkers=walkers,
+                                         workers=workers, scheduler=scheduler,
+                                         progress=progress)
+                simulations, wall = simulations + chain.simulations, wall + chain.wall_time
+        else:
+            prof, simulations, wall = profile_scan(problem, *scan, workers=workers,
+                                                   scheduler=scheduler, progress=progress)
     warnings = fit_warnings(problem, result) + (chain.warnings() if chain else [])
     written = _write_outputs(problem, result, prof, chain, output, plot, samples)
     for warning in warnings:

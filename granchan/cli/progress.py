@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 
-from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                           TimeElapsedColumn, TimeRemainingColumn)
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, SpinnerColumn,
+                           TextColumn, TimeElapsedColumn, TimeRemainingColumn)
 
 from granchan.cli._app import console
 
@@ -39,3 +39,18 @@ def step_progress(name: str, show: bool, unit: str = "steps"):
 
         yield progress
 
+
+
+@contextmanager
+def count_progress(name: str, show: bool, unit: str = "simulations"):
+    """Yield progress(done) for a count with no known total (a fit's simulations): a
+    spinner, the count, its rate and the elapsed time, redrawn 4 times a second by rich's
+    own thread (so it moves while a batch runs); None when not shown."""
+    if not (show and console.is_terminal):
+        yield None
+        return
+    with Progress(SpinnerColumn(), TextColumn("[bold]{task.description}"),
+                  TextColumn(f"{{task.completed:.0f}} {unit}"), TimeElapsedColumn(),
+                  console=console, transient=True, refresh_per_second=4) as bar:
+        task = bar.add_task(name, total=None)
+        yield lambda done: bar.update(task, completed=done)

@@ -136,7 +136,7 @@ def covariance(jacobian: np.ndarray, residuals: np.ndarray, dof: int,
 
 def fit(problem: FitProblem, parameters, *, workers: int | None = None,
         max_simulations: int = 200, profile: tuple[str, np.ndarray] | None = None,
-        scheduler=None) -> FitResult:
+        scheduler=None, progress=None) -> FitResult:
     """Least-squares fit of ``parameters`` (a list of :class:`Parameter`).
 
     workers: processes for the simulations (default os.cpu_count());
@@ -148,7 +148,7 @@ def fit(problem: FitProblem, parameters, *, workers: int | None = None,
     dof = _check_parameters(problem, parameters)
     start = clock.perf_counter()
     x0 = np.array([p.initial for p in parameters])
-    with SimulationPool(workers, scheduler) as pool:
+    with SimulationPool(workers, scheduler, progress) as pool:
         first_config = problem.config_at(parameters, x0)
         initial = checked(pool.simulate_batch([first_config]), [first_config], parameters)[0]
         problem.check(initial, first_config)
@@ -225,7 +225,7 @@ def _profile(problem, pool, profile, parameters, best, scale) -> Profile:
 
 
 def profile_scan(problem: FitProblem, key: str, values, *, workers: int | None = None,
-                 scheduler=None) -> tuple[Profile, int, float]:
+                 scheduler=None, progress=None) -> tuple[Profile, int, float]:
     """chi-square of the config with ``key`` set to each of ``values``, alone.
 
     Returns (profile, simulations, wall time [s]). The 1-sigma scale is the
@@ -233,7 +233,7 @@ def profile_scan(problem: FitProblem, key: str, values, *, workers: int | None =
     """
     start = clock.perf_counter()
     values = np.asarray(values, dtype=float)
-    with SimulationPool(workers, scheduler) as pool:
+    with SimulationPool(workers, scheduler, progress) as pool:
         first = problem.config
         problem.check(checked(pool.simulate_batch([first]), [first], ())[0], first)
         prof = _profile(problem, pool, (key, values), (), (), 1.0)

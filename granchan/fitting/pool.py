@@ -56,12 +56,14 @@ class SimulationPool:
     Ctrl-C during a batch ends the local workers at once (no simulation goes
     on after the fit returns) and raises :class:`~granchan.errors.Interrupted`
     (exit 130 from the CLI); a fit writes its outputs only at the end, so
-    nothing half-written is left.
+    nothing half-written is left. ``progress(n)`` (optional) is told the number
+    of simulations started so far before each batch (the CLI's live status).
     """
 
-    def __init__(self, workers: int | None = None, scheduler=None):
+    def __init__(self, workers: int | None = None, scheduler=None, progress=None):
         self.workers = max(1, int(workers or os.cpu_count() or 1))
         self.scheduler = scheduler
+        self.progress = progress  # progress(simulations started so far), before each batch
         self.simulations = 0
         self._executor = None
         self._cluster = None
@@ -69,6 +71,8 @@ class SimulationPool:
     def simulate_batch(self, configs: list[Config]) -> list[Outcome]:
         """One :class:`Outcome` per config, in order (simulated together where possible)."""
         self.simulations += len(configs)
+        if self.progress is not None:
+            self.progress(self.simulations)
         if self.scheduler is not None:
             return self._on_cluster(configs)
         if self.workers == 1 or len(configs) == 1:

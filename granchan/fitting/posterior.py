@@ -82,7 +82,7 @@ class Posterior:
 
 def sample_posterior(problem: FitProblem, result: FitResult, *, steps: int = DEFAULT_STEPS,
                      walkers: int | None = None, seed: int = 0, workers: int | None = None,
-                     scheduler=None) -> Posterior:
+                     scheduler=None, progress=None) -> Posterior:
     """Sample the posterior of ``result.parameters`` (module docstring).
 
     walkers: default max(8, 4 p), even; steps: per walker, burn-in included.
@@ -102,7 +102,7 @@ def sample_posterior(problem: FitProblem, result: FitResult, *, steps: int = DEF
     upper = np.array([q.upper for q in parameters])
     scale = result.reduced_chi_square if result.reduced_chi_square > 0 else 1.0
     start = clock.perf_counter()
-    with SimulationPool(workers, scheduler) as pool:
+    with SimulationPool(workers, scheduler, progress) as pool:
 
         def log_prob(points: np.ndarray) -> np.ndarray:
             """(B, p) -> (B,): one batch of simulations for the points inside the bounds."""
