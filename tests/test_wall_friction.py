@@ -59,3 +59,17 @@ def test_render_names_the_verdict():
                               {"bead": estimate(grid, shares, 60 - grid)})
     text = "\n".join(render_wall_friction(study))
     assert "no single value fits all three" in text and "mu_w = 0.0100 to 0.0300" in text
+
+
+def test_the_section_does_not_change_with_wall_time_or_the_cache():
+    """figures/REPORT.md is committed: make figures must leave a fresh clone clean."""
+    import dataclasses
+
+    from granchan.report.wall_friction import WallFrictionStudy
+
+    grid, shares = linear_shares(dict(zip(SHARE_KEYS, (0.01, 0.02, 0.03))),
+                                 dict(zip(SHARE_KEYS, (400, -40, -300))))
+    study = WallFrictionStudy(grid, {"bead": shares}, {"bead": 60 - grid},
+                              {"bead": estimate(grid, shares, 60 - grid)})
+    again = dataclasses.replace(study, seconds=study.seconds + 37.0, runs=study.runs + 5)
+    assert render_wall_friction(again) == render_wall_friction(study)

@@ -174,8 +174,8 @@ def render_wall_friction(study: WallFrictionStudy) -> list[str]:
              "reading (`contact.damping_mass`), the four 1-2-1 variants simulated at each "
              "(granchan.report.wall_friction), and the three energy shares at 1 ms "
              "interpolated along mu_w. A share 'matches' within the paper's stated precision "
-             f"(half a unit of its last digit). {study.distinct} distinct runs ({study.runs} "
-             f"simulated now, the rest from the run cache), {study.seconds:.0f} s.", ""]
+             f"(half a unit of its last digit). {study.distinct} distinct runs.", ""]
+    # (no wall time or cache counts: the committed REPORT.md must not change with them)
     header = ["damping mass", "share", "paper", "mu_w reproducing it", "interval (within "
               "precision)", "F at position 10"]
     rows = []
