@@ -7,20 +7,9 @@ from granchan.loop import Pace
 from granchan.model.config import load_config
 from granchan.simulate import simulate
 
-PACKING = """
-[geometry]
-kind = "hex-packing"
-rows = 3
-columns = 8
-end = "wall"
-[striker]
-velocity = 10.0
-[solver]
-dt = 2e-7
-duration = 4e-4
-output_every = 7
-sensor_every = 3
-"""
+from conftest import WIDE_PACKING
+
+PACKING = WIDE_PACKING.replace("output_every = 100", "output_every = 7\nsensor_every = 3")
 
 
 def test_a_chunk_takes_about_the_target_wall_time():

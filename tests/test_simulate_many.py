@@ -12,21 +12,11 @@ from granchan.model.config import load_config
 from granchan.ensemble import simulate_many
 from granchan.simulate import simulate
 
+from conftest import WIDE_PACKING
+
 # hex packing with an end wall and a fast striker: sliding contacts, wall
 # contacts, contacts that open, and contact-list rebuilds
-WIDE = """
-[geometry]
-kind = "hex-packing"
-rows = 3
-columns = 8
-end = "wall"
-[striker]
-velocity = 10.0
-[solver]
-dt = 2e-7
-duration = 4e-4
-output_every = 50
-"""
+WIDE = WIDE_PACKING.replace("output_every = 100", "output_every = 50")
 
 MEMBERS = [
     [],
