@@ -103,28 +103,19 @@ def integrate(state, step, contacts, bodies, options, sensing, schedule, referen
                 start[k] = state[k]
                 acc[k] = k_stage[k]
                 stage[k] = start[k] + half * k_stage[k]
-        if threaded:
-            parallel.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing,
-                              probe, incidence, scratch)
-        else:
-            dem.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing, probe)
-        if threaded:
-            _middle_threaded(start, k_stage, acc, stage, half)
-        else:
-            for k in range(total):
-                acc[k] += 2.0 * k_stage[k]
-                stage[k] = start[k] + half * k_stage[k]
-        if threaded:
-            parallel.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing,
-                              probe, incidence, scratch)
-        else:
-            dem.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing, probe)
-        if threaded:
-            _middle_threaded(start, k_stage, acc, stage, dt)
-        else:
-            for k in range(total):
-                acc[k] += 2.0 * k_stage[k]
-                stage[k] = start[k] + dt * k_stage[k]
+        for coefficient in (half, dt):  # stages 2 and 3: acc += 2 k, stage = start + c k
+            if threaded:
+                parallel.evaluate(stage, k_stage, contacts, bodies, options, False, False,
+                                  sensing, probe, incidence, scratch)
+            else:
+                dem.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing,
+                             probe)
+            if threaded:
+                _middle_threaded(start, k_stage, acc, stage, coefficient)
+            else:
+                for k in range(total):
+                    acc[k] += 2.0 * k_stage[k]
+                    stage[k] = start[k] + coefficient * k_stage[k]
         if threaded:
             parallel.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing,
                               probe, incidence, scratch)
