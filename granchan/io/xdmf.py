@@ -64,30 +64,40 @@ def write_xdmf(run_path: str | Path, output: str | Path | None = None) -> Path:
                   NumberOfElements=str(n), NodesPerElement="1")
     series = ET.SubElement(domain, "Grid", Name="particles", GridType="Collection",
                            CollectionType="Temporal")
-    for t in range(steps):
-        grid = ET.SubElement(series, "Grid", Name=f"state_{t}")  # GridType Uniform: the default
-        ET.SubElement(grid, "Time", Value=repr(float(times[t])))
-        ET.SubElement(grid, "Topology", Reference="/Xdmf/Domain/Topology[1]")
-        geometry = ET.SubElement(grid, "Geometry", GeometryType="XY")
-        _slab(geometry, "position", (t, 0, 0), (1, n, 2), (n, 2))
-        for name, _, _ in constant:
-            _reference(_attribute_element(grid, name), name)
-        if "velocity" in present:
-            for k, axis in enumerate("xy"):
-                _slab(_attribute_element(grid, f"velocity_{axis}"), "velocity", (t, 0, k),
-                      (1, n, 1), (n,))
-        for name in ("omega", "angle"):
-            if name in present:
-                _slab(_attribute_element(grid, name), name, (t, 0), (1, n), (n,))
-    return write_text(path, '<?xml version="1.0" ?>\n' + ET.tostring(root, encoding="unicode")
-                      + "\n")
+    # one frame built with placeholders, then repeated as text (building ~15
+    # elements per frame with ElementTree took most of a short run's write time)
+    frame = ET.tostring(_frame(series, "@T@", "@TIME@", n, constant, present),
+                        encoding="unicode")
+    frames = "".join(frame.replace("@TIME@", repr(float(time))).replace("@T@", str(t))
+                     for t, time in enumerate(times[:steps]))
+    text = ET.tostring(root, encoding="unicode").replace(frame, frames)
+    return write_text(path, '<?xml version="1.0" ?>\n' + text + "\n")
+
+
+def _frame(series, t, time, n, constant, present):
+    """The grid of saved state ``t`` at ``time`` (both as text) under ``series``."""
+    grid = ET.SubElement(series, "Grid", Name=f"state_{t}")  # GridType Uniform: the default
+    ET.SubElement(grid, "Time", Value=time)
+    ET.SubElement(grid, "Topology", Reference="/Xdmf/Domain/Topology[1]")
+    geometry = ET.SubElement(grid, "Geometry", GeometryType="XY")
+    _slab(geometry, "position", (t, 0, 0), (1, n, 2), (n, 2))
+    for name, _, _ in constant:
+        _reference(_attribute_element(grid, name), name)
+    if "velocity" in present:
+        for k, axis in enumerate("xy"):
+            _slab(_attribute_element(grid, f"velocity_{axis}"), "velocity", (t, 0, k),
+                  (1, n, 1), (n,))
+    for name in ("omega", "angle"):
+        if name in present:
+            _slab(_attribute_element(grid, name), name, (t, 0), (1, n), (n,))
+    return grid
 
 
 SHARED = '/Xdmf/Domain/DataItem[@Name="{}"]'  # XPath of a dataset declared once
 
 
 def _dims(shape) -> str:
-    return " ".join(str(int(s)) for s in shape)
+    return " ".join(s if isinstance(s, str) else str(int(s)) for s in shape)
 
 
 def _heavy(parent, href, dataset, shape, name, number_type="Float"):
