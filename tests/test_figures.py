@@ -15,7 +15,8 @@ from PIL import Image
 
 from conftest import STEEL_M, invoke
 
-from granchan.batch.cache import RunCache, _simulate_batches, run_key
+from granchan.batch.cache import RunCache, run_key
+from granchan.batch.groups import plan
 from granchan.model.config import load_config
 from granchan.figures import FIGURES, figure_configs, make_figures
 from granchan.figures._style import plotted
@@ -275,28 +276,45 @@ def test_cache_parallel_runs_match_serial(tmp_path):
         np.testing.assert_array_equal(read_run(a).sensor_force, read_run(b).sensor_force)
 
 
-def test_cache_runs_a_topology_group_as_one_batch_with_the_files_of_single_runs(tmp_path):
+def _assert_same_run_files(path_a, path_b):
+    with h5py.File(path_a) as a, h5py.File(path_b) as b:
+        assert {k for k in a.attrs if k != "created"} == {k for k in b.attrs if k != "created"}
+        for key in a.attrs:
+            if key != "created":
+                assert np.array_equal(a.attrs[key], b.attrs[key]), key
+        names = []
+        a.visit(names.append)
+        for name in names:
+            if isinstance(a[name], h5py.Dataset):
+                assert np.array_equal(a[name][()], b[name][()]), name
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_cache_runs_a_topology_group_as_one_batch_with_the_files_of_single_runs(
+        tmp_path, monkeypatch, jobs):
     configs = [load_config(text=CONFIG, overrides=[f"striker.velocity={0.4 + 0.1 * k}"],
                            name=f"v{k}") for k in range(8)]
-    cache = RunCache(tmp_path / "batched", progress=False)
-    assert _simulate_batches({run_key(c): c for c in configs},
-                             {run_key(c): cache.path_for(c) for c in configs}) \
-        == {run_key(c) for c in configs}  # one simulate_many batch, no single run
-    for config, path in zip(configs, cache.ensure(configs)):
+    assert plan(configs, workers=jobs) == [list(range(8))]  # one batch, no single run
+    calls = []
+    monkeypatch.setattr("granchan.simulate.simulate", lambda *a, **k: calls.append(a))
+    cache = RunCache(tmp_path / "batched", jobs=jobs, progress=False)
+    paths = cache.ensure(configs)  # (jobs=2: in a worker, where simulate is not patched)
+    monkeypatch.undo()
+    assert calls == [] and cache.simulated == 8
+    for config, path in zip(configs, paths):
         alone = tmp_path / f"alone-{config.name}.h5"
         write_run(alone, config, simulate(config))
-        with h5py.File(path) as a, h5py.File(alone) as b:
-            assert {k: v for k, v in a.attrs.items() if k != "created"}.keys() == \
-                {k: v for k, v in b.attrs.items() if k != "created"}.keys()
-            for key in a.attrs:
-                if key != "created":
-                    assert np.array_equal(a.attrs[key], b.attrs[key]), key
-            names = []
-            a.visit(names.append)
-            for name in names:
-                if isinstance(a[name], h5py.Dataset):
-                    assert np.array_equal(a[name][()], b[name][()]), name
-    assert cache.reused == 8  # ensure found the batch's files
+        _assert_same_run_files(path, alone)
+    assert cache.ensure(configs) == paths and cache.reused == 8  # found the batch's files
+
+
+def test_cache_plan_splits_a_group_between_workers_and_keeps_small_groups_alone():
+    wide = [load_config(text=CONFIG, overrides=[f"striker.velocity={0.4 + 0.01 * k}"])
+            for k in range(17)]
+    other = [load_config(text=CONFIG, overrides=["geometry.beads=9"])]
+    batches = plan(wide + other, workers=2)
+    assert batches == [list(range(8)), list(range(8, 17)), [17]]
+    assert plan(wide[:7], workers=2) == [[k] for k in range(7)]  # narrower than MIN_WIDTH
 
 
 # --------------------------------------------------------------------------

@@ -37,6 +37,7 @@ from granchan._version import __version__
 from granchan.model.config import Config, load_config
 from granchan.batch.code_files import PACKAGE, simulation_code
 from granchan.batch.executor import ProcessExecutor
+from granchan.batch.groups import plan
 from granchan.errors import InputError, SimulationError
 from granchan.io.runfile import Run, read_run, write_run
 
@@ -69,9 +70,14 @@ def _safe_name(name: str) -> str:
     return kept.strip(".") or "run"
 
 
-def _simulate_item(item: tuple[str, str, str]) -> str:
-    """Executor task: :func:`_simulate_to` of (config text, name, path)."""
-    return _simulate_to(*item)
+def _simulate_item(items: tuple[tuple[str, str, str], ...]) -> list[str]:
+    """Executor task: the (config text, name, path) items of one batch (granchan.batch.
+    groups.plan) simulated and written, together when there are several; their paths."""
+    if len(items) == 1:
+        return [_simulate_to(*items[0])]
+    configs = [load_config(text=text, name=name) for text, name, _ in items]
+    _simulate_together(configs, [Path(path) for _, _, path in items])
+    return [path for _, _, path in items]
 
 
 def _simulate_to(config_text: str, name: str, path: str) -> str:
@@ -90,35 +96,19 @@ def _simulate_to(config_text: str, name: str, path: str) -> str:
     return path
 
 
-def _simulate_batches(missing: dict[str, Config], targets: dict[str, Path]) -> set[str]:
-    """Simulate the missing configs that share a packing topology with at least
-    groups.MIN_WIDTH - 1 others as :func:`granchan.simulate_many` batches (its runs
-    are ``simulate``'s bit for bit, so are the files) and write their run files;
-    returns their keys. Raises SimulationError for an unstable run, after writing
-    the batch's complete ones."""
-    from granchan.batch.groups import MAX_WIDTH, MIN_WIDTH
-    from granchan.ensemble import group_key, simulate_many
-    from granchan.model.geometry import build_packing
-    from granchan.model.precompress import precompress
+def _simulate_together(configs: list[Config], paths: list[Path]) -> None:
+    """One :func:`granchan.simulate_many` batch (its runs are ``simulate``'s bit for bit,
+    so are the files), each complete run written; raises SimulationError for an
+    unstable one, after writing the batch's complete ones."""
+    from granchan.ensemble import simulate_many
 
-    keyed: dict[tuple, list[str]] = {}
-    for key, config in missing.items():
-        group = group_key(config, precompress(build_packing(config), config))
-        if group is not None:
-            keyed.setdefault(group, []).append(key)
-    done: set[str] = set()
-    for keys in keyed.values():
-        for start in range(0, len(keys) - MIN_WIDTH + 1, MAX_WIDTH):
-            batch = keys[start:start + MAX_WIDTH]
-            runs = simulate_many([missing[key] for key in batch])
-            for key, result in zip(batch, runs):
-                if result.complete:
-                    write_run(targets[key], missing[key], result)
-            for key, result in zip(batch, runs):
-                if not result.complete:
-                    raise SimulationError(f"{missing[key].name}: run stopped: {result.message}")
-            done.update(batch)
-    return done
+    runs = simulate_many(configs)
+    for config, path, result in zip(configs, paths, runs):
+        if result.complete:
+            write_run(path, config, result)
+    for config, result in zip(configs, runs):
+        if not result.complete:
+            raise SimulationError(f"{config.name}: run stopped: {result.message}")
 
 
 class RunCache:
@@ -209,41 +199,53 @@ class RunCache:
         with Progress(*columns, console=self.console, transient=True,
                       disable=not self.progress) as bar:
             task = bar.add_task(f"{len(missing)} missing run(s)", total=len(missing))
-            if self.jobs == 1 or len(missing) == 1:
-                batched = _simulate_batches(missing, targets)
-                bar.update(task, completed=len(batched))
-                rest = [(key, config) for key, config in missing.items() if key not in batched]
-                for done, (key, config) in enumerate(rest, len(batched)):
-                    bar.update(task, description=config.name)
-                    self._simulate_here(config, targets[key], bar, task, done)
+            keys = list(missing)
+            workers = min(self.jobs, len(missing), os.cpu_count() or 1)
+            batches = [[keys[k] for k in batch]
+                       for batch in plan([missing[key] for key in keys], workers)]
+            if workers == 1:
+                self._simulate_here(batches, missing, targets, bar, task)
             else:
-                self._simulate_pool(missing, targets, bar, task)
+                self._simulate_pool(batches, missing, targets, workers, bar, task)
         self.simulated += len(missing)
         return targets
 
     @staticmethod
-    def _simulate_here(config: Config, path: Path, bar: Progress, task, done: int) -> None:
+    def _simulate_here(batches, missing, targets, bar: Progress, task) -> None:
         from granchan.simulate import simulate
 
-        def step(steps: int, total: int) -> None:
-            bar.update(task, completed=done + steps / max(total, 1))
+        done = 0
+        for batch in batches:
+            if len(batch) > 1:
+                bar.update(task, description=f"{len(batch)} runs together")
+                _simulate_together([missing[key] for key in batch],
+                                   [targets[key] for key in batch])
+                done += len(batch)
+                bar.update(task, completed=done)
+                continue
+            config, path = missing[batch[0]], targets[batch[0]]
+            bar.update(task, description=config.name)
 
-        result = simulate(config, progress=step)
-        if not result.complete:
-            raise SimulationError(f"{config.name}: run stopped: {result.message}")
-        write_run(path, config, result)
-        bar.update(task, completed=done + 1)
+            def step(steps: int, total: int) -> None:
+                bar.update(task, completed=done + steps / max(total, 1))
 
-    def _simulate_pool(self, missing, targets, bar: Progress, task) -> None:
+            result = simulate(config, progress=step)
+            if not result.complete:
+                raise SimulationError(f"{config.name}: run stopped: {result.message}")
+            write_run(path, config, result)
+            done += 1
+            bar.update(task, completed=done)
+
+    @staticmethod
+    def _simulate_pool(batches, missing, targets, workers: int, bar: Progress, task) -> None:
         # granchan.batch.executor's local workers: spawned (forking a process that
         # has started Numba/OpenMP threads can deadlock), loading the kernels from
         # Numba's cache; on Ctrl-C none starts a run and all are gone on return;
-        # a worker that dies costs only its run (retried once).
-        workers = min(self.jobs, len(missing), os.cpu_count() or 1)
-        items = [(config.toml, config.name, str(targets[key]))
-                 for key, config in missing.items()]
+        # a worker that dies costs only its batch (retried once).
+        items = [tuple((missing[key].toml, missing[key].name, str(targets[key]))
+                       for key in batch) for batch in batches]
         with ProcessExecutor(workers) as executor:
             for outcome in executor.map(_simulate_item, items):
                 if not outcome.ok:
                     raise SimulationError(outcome.error)
-                bar.advance(task)
+                bar.advance(task, len(items[outcome.index]))

@@ -27,25 +27,36 @@ MAX_WIDTH = 64  # wider ones gain no more and hold more output in memory
 def group_tasks(tasks: Sequence, workers: int = 1) -> list[tuple]:
     """The tasks (sweep.PointTask) in batches, in point order within each; a batch is
     split into up to ``workers`` parts while each stays MIN_WIDTH wide."""
+    batches = plan([task.config() for task in tasks], workers)
+    return [tuple(tasks[k] for k in batch) for batch in batches]
+
+
+def plan(configs: Sequence, workers: int = 1) -> list[list[int]]:
+    """Indexes of ``configs`` in batches, each run as one task, ordered by first index.
+
+    Configs that share a topology (:func:`granchan.ensemble.group_key`) and
+    number at least MIN_WIDTH form batches of at most MAX_WIDTH, split into up
+    to ``workers`` parts while each stays MIN_WIDTH wide; every other config
+    is a batch of its own (the single-run kernel).
+    """
     from granchan.ensemble import group_key
     from granchan.model.geometry import build_packing
     from granchan.model.precompress import precompress
 
-    keyed: dict[tuple, list] = {}
-    for task in tasks:
-        config = task.config()
+    keyed: dict[tuple, list[int]] = {}
+    for index, config in enumerate(configs):
         key = group_key(config, precompress(build_packing(config), config))
-        keyed.setdefault(key if key is not None else ("alone", task.index), []).append(task)
-    groups = []
+        keyed.setdefault(key if key is not None else ("alone", index), []).append(index)
+    batches = []
     for members in keyed.values():
         if len(members) < MIN_WIDTH:
-            groups.extend((task,) for task in members)
+            batches.extend([index] for index in members)
             continue
         parts = max(1, min(workers, len(members) // MIN_WIDTH),
                     math.ceil(len(members) / MAX_WIDTH))
         bounds = [round(k * len(members) / parts) for k in range(parts + 1)]
-        groups.extend(tuple(members[a:b]) for a, b in zip(bounds, bounds[1:]))
-    return sorted(groups, key=lambda group: group[0].index)
+        batches.extend(members[a:b] for a, b in zip(bounds, bounds[1:]))
+    return sorted(batches)
 
 
 def run_group(tasks: tuple) -> list[TaskOutcome]:
