@@ -74,3 +74,35 @@ def test_fit_shows_its_simulations_live_unless_quiet(monkeypatch, quiet):
                     *(["--quiet"] if quiet else []))
     assert result.exit_code == 0, result.output
     assert ("simulations" in screen.getvalue()) is not quiet
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_the_pool_runs_a_topology_group_together_with_the_single_runs_numbers(
+        monkeypatch, workers):
+    """Eight walkers of one topology go to simulate_many as one batch (per worker), the
+    odd one out alone, and every outcome is the single run's, in the order given."""
+    import numpy as np
+
+    from granchan.fitting import pool as pool_module
+    from granchan.fitting.pool import SimulationPool, _outcome, _simulate_sensors
+    from granchan.model.config import load_config
+
+    text = ('[geometry]\nkind = "chain"\nbeads = 6\n[contact]\ntangential = false\n'
+            '[solver]\nduration = 4e-5\n')
+    configs = [load_config(text=text, overrides=[f"contact.axial_damping={1e-3 * k}",
+                                                 f"striker.velocity={0.4 + 0.05 * k}"])
+               for k in range(8)]
+    configs.insert(3, load_config(text=text, overrides=["geometry.beads=5"]))
+    widths = []
+    many = pool_module.simulate_many
+    monkeypatch.setattr(pool_module, "simulate_many",
+                        lambda batch, **kw: widths.append(len(batch)) or many(batch, **kw))
+    with SimulationPool(workers=workers) as pool:
+        outcomes = pool.simulate_batch(configs)
+    if workers == 1:  # (in a worker the patch is not seen)
+        assert widths == [8]
+    for config, outcome in zip(configs, outcomes):
+        alone = _outcome(_simulate_sensors(config))
+        np.testing.assert_array_equal(outcome.force, alone.force)
+        np.testing.assert_array_equal(outcome.peak_force, alone.peak_force)
+        assert outcome.status == alone.status

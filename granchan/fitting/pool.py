@@ -3,7 +3,11 @@
 Every simulation of a fit (the least-squares steps and their finite
 differences, the profile grids, the posterior's walkers) goes through
 :meth:`SimulationPool.simulate_batch`, one batch at a time; that is the one
-place an ensemble kernel, running a batch of configs together, would go.
+place the batch is split by topology (:func:`granchan.batch.groups.plan`): configs
+that share a packing topology, at least ``groups.MIN_WIDTH`` of them (the
+posterior's walkers, a wide Jacobian), run together in the ensemble kernel
+(:func:`granchan.simulate_many`, bit for bit the single runs), the rest one
+by one; each batch is one task for a worker or a Dask cluster.
 """
 
 from __future__ import annotations
@@ -11,7 +15,6 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-import sys
 
 import numpy as np
 
@@ -19,12 +22,22 @@ from granchan.analysis import find_peaks
 from granchan.errors import ConfigError, Interrupted, SimulationError
 from granchan.fitting.objective import Outcome
 from granchan.model.config import Config
+from granchan.batch.groups import plan
+from granchan.ensemble import simulate_many
 from granchan.simulate import simulate
 
 
 def _simulate_sensors(config: Config):
     result = simulate(config)
     return result.sensor_time, result.sensor_force, result.status, result.message
+
+
+def _simulate_group(configs: list[Config]) -> list[tuple]:
+    """_simulate_sensors of each config; several (one topology) as one ensemble batch."""
+    if len(configs) == 1:
+        return [_simulate_sensors(configs[0])]
+    runs = simulate_many(configs, threads=configs[0].solver.threads)
+    return [(r.sensor_time, r.sensor_force, r.status, r.message) for r in runs]
 
 
 def _ignore_sigint():
@@ -46,9 +59,9 @@ class SimulationPool:
     processes (default ``os.cpu_count()``), started on the first batch of two
     or more and kept for the pool's life, since a fit sends many small
     batches. A batch of one, or ``workers == 1``, runs in this process.
-    Workers are forked where the platform can (they inherit the loaded
-    kernels: no start-up cost), but spawned when a config runs Numba threads
-    (``solver.threads > 1``): a process whose thread pool is running is not
+    Workers are spawned (they load the kernels from Numba's cache, once per
+    fit): this process may have run an ensemble batch, whose threaded kernel
+    starts Numba's thread pool, and a process with that pool running is not
     safe to fork. With ``scheduler`` (a Dask scheduler address or Client) the
     batches go to that cluster through granchan.batch.executor's
     DaskExecutor, the executor layer sweeps use.
@@ -73,38 +86,45 @@ class SimulationPool:
         self.simulations += len(configs)
         if self.progress is not None:
             self.progress(self.simulations)
+        order = plan(configs, self.workers)
+        batches = [[configs[k] for k in batch] for batch in order]
         if self.scheduler is not None:
-            return self._on_cluster(configs)
-        if self.workers == 1 or len(configs) == 1:
-            return [_outcome(_simulate_sensors(c)) for c in configs]
+            raws = self._on_cluster(batches)
+        elif self.workers == 1 or len(batches) == 1:
+            raws = [raw for batch in batches for raw in _simulate_group(batch)]
+        else:
+            raws = self._on_workers(batches)
+        outcomes: list = [None] * len(configs)
+        for k, raw in zip((k for batch in order for k in batch), raws):
+            outcomes[k] = _outcome(raw)
+        return outcomes
+
+    def _on_workers(self, batches: list[list[Config]]) -> list[tuple]:
         if self._executor is None:
-            threaded = any(c.resolved["solver"].get("threads", 1) > 1 for c in configs)
-            method = ("fork" if "fork" in multiprocessing.get_all_start_methods()
-                      and not threaded and sys.platform != "darwin" else "spawn")
-            self._executor = multiprocessing.get_context(method).Pool(
+            self._executor = multiprocessing.get_context("spawn").Pool(
                 self.workers, initializer=_ignore_sigint)
         try:
-            return [_outcome(raw) for raw in self._executor.map(_simulate_sensors, configs,
-                                                                chunksize=1)]
+            done = self._executor.map(_simulate_group, batches, chunksize=1)
         except KeyboardInterrupt:
             self._stop_workers()
             raise Interrupted("fit interrupted (Ctrl-C): no result was written; run the same "
                               "command again to start it afresh") from None
+        return [raw for batch in done for raw in batch]
 
     __call__ = simulate_batch
 
-    def _on_cluster(self, configs: list[Config]) -> list[Outcome]:
+    def _on_cluster(self, batches: list[list[Config]]) -> list[tuple]:
         from granchan.batch.executor import DaskExecutor
 
         if self._cluster is None:
             self._cluster = DaskExecutor(self.scheduler)
-        results = [None] * len(configs)
-        for outcome in self._cluster.map(_simulate_sensors, configs):
+        results: list = [None] * len(batches)
+        for outcome in self._cluster.map(_simulate_group, batches):  # a whole batch each
             if not outcome.ok:
                 error = SimulationError if outcome.exit_code == 3 else ConfigError
                 raise error(outcome.error)
-            results[outcome.index] = _outcome(outcome.value)
-        return results
+            results[outcome.index] = outcome.value
+        return [raw for batch in results for raw in batch]
 
     def _stop_workers(self):
         """Ctrl-C: start nothing more, end the workers now, so nothing runs on after return."""
