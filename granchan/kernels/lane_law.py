@@ -27,10 +27,10 @@ from granchan.kernels._jit import jit, jit_noalias
 def _pair(dx, dy, rvx, rvy, omega_i, omega_j, slip, radius_i, radius_j, hertz, k_coef, cn_coef,
           ct_coef, mu, coulomb_total, exact_arm, truncate):
     """law.pair_law for one lane, branch-free; touch as 1.0/0.0, truncate an int."""
-    # Hertz only (granchan.simulate.ensemble_supported): no history, d_y = inf
+    # Hertz only (granchan.simulate.ensemble_supported): no history, no Thornton branch
     r = law.pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, 0.0, radius_i, radius_j, hertz,
                      k_coef, cn_coef, ct_coef, mu, math.inf, 0.0, 0.0, 0.0, coulomb_total,
-                     exact_arm, truncate != 0, True)
+                     exact_arm, truncate != 0, True, False)
     return (1.0 if r[0] else 0.0, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10],
             r[11], r[12], r[13], r[14])
 
@@ -41,7 +41,7 @@ def _wall(x, y, vx, vy, omega, slip, radius, point_x, point_y, normal_x, normal_
     """law.wall_law for one lane, as :func:`_pair`."""
     r = law.wall_law(x, y, vx, vy, omega, slip, 0.0, radius, point_x, point_y, normal_x,
                      normal_y, hertz, k_coef, cn_coef, ct_coef, mu, math.inf, 0.0, 0.0, 0.0,
-                     coulomb_total, exact_arm, truncate != 0, True)
+                     coulomb_total, exact_arm, truncate != 0, True, False)
     return (1.0 if r[0] else 0.0, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10],
             r[11], r[12], r[13], r[14])
 

@@ -51,7 +51,7 @@ from granchan.kernels._jit import jit
 @jit(inline="always")
 def contact_law(overlap, nx, ny, rvx, rvy, spin, slip, history, hertz, k_coef, cn_coef,
                 ct_coef, mu, yield_overlap, yield_force, plastic_slope, recovery, coulomb_total,
-                truncate, branch_free):
+                truncate, branch_free, thornton=True):
     """One touching contact's law (Eqs 3, 5, 9-12) given its geometry.
 
     overlap > 0 [m]; (nx, ny) the unit normal from i to j; (rvx, rvy) = v_i - v_j
@@ -62,7 +62,10 @@ def contact_law(overlap, nx, ny, rvx, rvy, spin, slip, history, hertz, k_coef, c
     applied to the slip first and the history is raised to the overlap.
     ``branch_free`` (a constant at each call site) computes the tangential
     part also without K and selects zeros (for the ensemble kernel's vector
-    lanes); the results are the same.
+    lanes); the results are the same. ``thornton`` False (a constant at the
+    call site: the ensemble kernel, Hertz only) leaves out Thornton's branch,
+    which a branch-free lane would otherwise compute too (3 sqrt and 3
+    divisions more per contact); a Hertz contact gets the same bits either way.
     Returns f_normal, f_tangent [N] (force on i is -f_n n - f_t t), the slip
     after truncation [m], its rate d_t' [m/s], the spring energy the
     truncation removed [J] (booked to D_c by the caller), the ledger rates
@@ -75,8 +78,12 @@ def contact_law(overlap, nx, ny, rvx, rvy, spin, slip, history, hertz, k_coef, c
     rate_n = rvx * nx + rvy * ny
     root = math.sqrt(overlap)
     # Hertz (d_y = inf): F_e = A d^1.5, d_e = d, PE = 2/5 A d^2.5, the same bits as ever
-    f_elastic, elastic_overlap, elastic, plastic_factor = plastic.normal_elastic(
-        overlap, history, hertz, yield_overlap, yield_force, plastic_slope, recovery)
+    if thornton:
+        f_elastic, elastic_overlap, elastic, plastic_factor = plastic.normal_elastic(
+            overlap, history, hertz, yield_overlap, yield_force, plastic_slope, recovery)
+    else:
+        f_elastic, elastic_overlap, elastic, plastic_factor = plastic.hertz_elastic(overlap,
+                                                                                    hertz)
     rate_pl = plastic_factor * rate_n
     if truncate:
         history = overlap if overlap > history else history
@@ -145,7 +152,7 @@ def pair_geometry(dx, dy, radius_i, radius_j, exact_arm):
 @jit(inline="always")
 def pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, history, radius_i, radius_j, hertz,
              k_coef, cn_coef, ct_coef, mu, yield_overlap, yield_force, plastic_slope, recovery,
-             coulomb_total, exact_arm, truncate, branch_free):
+             coulomb_total, exact_arm, truncate, branch_free, thornton=True):
     """A pair's geometry and law: (dx, dy) = s_j - s_i [m], (rvx, rvy) = v_i - v_j [m/s].
 
     Returns touch, overlap [m], the force on j (fx, fy) [N] (on i: minus it),
@@ -159,7 +166,7 @@ def pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, history, radius_i, radius
         r_pl = contact_law(overlap, nx, ny, rvx, rvy, arm_i * omega_i + arm_j * omega_j, slip,
                            history, hertz, k_coef, cn_coef, ct_coef, mu, yield_overlap,
                            yield_force, plastic_slope, recovery, coulomb_total, truncate,
-                           branch_free)
+                           branch_free, thornton)
     fx = f_n * nx - f_t * ny
     fy = f_n * ny + f_t * nx
     # one return of selects (two returns keep LLVM from vectorizing the lane loop)
@@ -174,7 +181,7 @@ def pair_law(dx, dy, rvx, rvy, omega_i, omega_j, slip, history, radius_i, radius
 @jit(inline="always")
 def wall_law(x, y, vx, vy, omega, slip, history, radius, point_x, point_y, normal_x, normal_y,
              hertz, k_coef, cn_coef, ct_coef, mu, yield_overlap, yield_force, plastic_slope,
-             recovery, coulomb_total, exact_arm, truncate, branch_free):
+             recovery, coulomb_total, exact_arm, truncate, branch_free, thornton=True):
     """A bead-wall contact's geometry and law: bead at (x, y) [m] with velocity (vx, vy),
     wall through (point_x, point_y) with inward unit normal (normal_x, normal_y).
 
@@ -192,7 +199,8 @@ def wall_law(x, y, vx, vy, omega, slip, history, radius, point_x, point_y, norma
     f_n, f_t, slip_out, slip_rate, booked, r_dn, r_dt, r_dc, r_wk, pe, es, history_out, \
         r_pl = contact_law(overlap_safe, nx, ny, vx, vy, arm * omega, slip, history, hertz,
                            k_coef, cn_coef, ct_coef, mu, yield_overlap, yield_force,
-                           plastic_slope, recovery, coulomb_total, truncate, branch_free)
+                           plastic_slope, recovery, coulomb_total, truncate, branch_free,
+                           thornton)
     fx = f_n * nx - f_t * ny
     fy = f_n * ny + f_t * nx
     return (touch, overlap if touch else 0.0, fx if touch else 0.0, fy if touch else 0.0,

@@ -31,6 +31,13 @@ from granchan.kernels._jit import jit
 
 
 @jit(inline="always")
+def hertz_elastic(overlap, hertz):
+    """:func:`normal_elastic` of a contact that never yields: A d^1.5, d, 2/5 A d^2.5, 0."""
+    force = hertz * overlap * math.sqrt(overlap)
+    return force, overlap, 0.4 * force * overlap, 0.0
+
+
+@jit(inline="always")
 def normal_elastic(overlap, history, hertz, yield_overlap, yield_force, plastic_slope,
                    recovery):
     """The elastic normal force of one contact, Hertz or Thornton, and its energies.
@@ -45,8 +52,7 @@ def normal_elastic(overlap, history, hertz, yield_overlap, yield_force, plastic_
     """
     top = max(overlap, history)
     if top <= yield_overlap:
-        force = hertz * overlap * math.sqrt(overlap)
-        return force, overlap, 0.4 * force * overlap, 0.0
+        return hertz_elastic(overlap, hertz)
     peak = yield_force + plastic_slope * (top - yield_overlap)  # F_max
     spread = 2.0 * peak + yield_force
     recoverable = recovery * peak / math.sqrt(spread)  # delta_e = d_max - d_p
