@@ -69,15 +69,18 @@ def new_fields(n, n_pairs, n_wall, width):
 
 # Per-lane sums of one evaluation, each (B,): the four ledger rates, PE, E_s,
 # the largest overlap / R; front, back (S, B) sensor sums; pair_fx (P, B) the
-# pairs' x-forces (for the sensors); overlap (B,) the contact loops' scratch
+# pairs' x-forces (for the sensors); overlap (B,) the contact loops' scratch;
+# kinetic, rotation (B,) a sample's KE and rotational KE (lanes.energies)
 Probe = namedtuple("Probe", ["rate_dn", "rate_dt", "rate_dc", "rate_wk", "elastic", "spring",
-                             "worst", "front", "back", "pair_fx", "overlap"])
+                             "worst", "front", "back", "pair_fx", "overlap", "kinetic",
+                             "rotation"])
 
 
 def new_probe(n_pairs, n_sensors, width):
     """Zeroed :data:`Probe` scratch for ``width`` lanes."""
     return Probe(*(np.zeros(width) for _ in range(7)), np.zeros((n_sensors, width)),
-                 np.zeros((n_sensors, width)), np.zeros((n_pairs, width)), np.zeros(width))
+                 np.zeros((n_sensors, width)), np.zeros((n_pairs, width)), np.zeros(width),
+                 np.zeros(width), np.zeros(width))
 
 
 @jit(inline="always")
@@ -156,6 +159,8 @@ def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_r
             if stage_index == 0:
                 if step % schedule.sensor_every == 0:
                     lanes.sensors(lo, hi, topology, probe)
+                    lanes.energies(lo, hi, state[2], state[3], state[5], topology.mass,
+                                   topology.inertia, probe[11], probe[12])
                 running = lanes.record(lo, hi, step, state, topology, schedule, probe,
                                        outputs, lane_state)
                 if running == 0 or at_end:

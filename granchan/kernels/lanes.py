@@ -29,17 +29,14 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
     sensor_force = outputs.sensor_force
     energy_out = outputs.energy
     initial_energy = outputs.initial_energy
-    vx = state[2]
-    vy = state[3]
-    omega = state[5]
     ledger = state[8]
-    mass = topology.mass
-    inertia = topology.inertia
     front = probe[7]
     back = probe[8]
     elastic = probe[4]
     spring = probe[5]
     worst = probe[6]
+    kinetic = probe[11]  # (lanes.energies)
+    rotation = probe[12]
     sample = step % schedule.sensor_every == 0
     running = 0
     for b in range(lo, hi):
@@ -50,13 +47,8 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
             row = step // schedule.sensor_every
             for s in range(front.shape[0]):
                 sensor_force[b, row, s] = 0.5 * (abs(front[s, b]) + abs(back[s, b]))
-            kinetic = 0.0
-            rotation = 0.0
-            for p in range(mass.shape[0]):
-                kinetic += 0.5 * mass[p] * (vx[p, b] * vx[p, b] + vy[p, b] * vy[p, b])
-                rotation += 0.5 * inertia[p] * omega[p, b] * omega[p, b]
-            energy_out[b, row, 0] = kinetic
-            energy_out[b, row, 1] = rotation
+            energy_out[b, row, 0] = kinetic[b]
+            energy_out[b, row, 1] = rotation[b]
             energy_out[b, row, 2] = elastic[b]
             energy_out[b, row, 3] = spring[b]
             for k in range(4):
@@ -80,6 +72,22 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
             write_state(b, step // schedule.output_every, state, outputs)
         running += 1
     return running
+
+
+@jit_noalias
+def energies(lo, hi, vx, vy, omega, mass, inertia, kinetic, rotation):
+    """Each lane's kinetic and rotational energy, summed over particles in the scalar
+    kernel's order (a sum per lane, the lanes in vectors)."""
+    first, end = unsigned(lo, hi)
+    for b in range(first, end):
+        kinetic[b] = 0.0
+        rotation[b] = 0.0
+    for p in range(mass.shape[0]):
+        half_mass = 0.5 * mass[p]
+        half_inertia = 0.5 * inertia[p]
+        for b in range(first, end):
+            kinetic[b] += half_mass * (vx[p, b] * vx[p, b] + vy[p, b] * vy[p, b])
+            rotation[b] += half_inertia * omega[p, b] * omega[p, b]
 
 
 @jit(inline="always")
