@@ -68,6 +68,13 @@ def simulate_many(configs: Sequence[Config], threads: int = 1) -> list[Run]:
     return results
 
 
+def _aligned(array: np.ndarray) -> np.ndarray:
+    """A copy of ``array`` in :func:`granchan.kernels.ensemble.zeros` memory."""
+    copy = ensemble.zeros(array.shape)
+    copy[...] = array
+    return copy
+
+
 def group_key(config: Config, packing: Packing) -> tuple | None:
     """What members of one batch must share (None: this config runs alone)."""
     solver = config.solver
@@ -124,12 +131,13 @@ class _Batch:
         self._rebuild()
 
     def _lists(self) -> tuple[np.ndarray, np.ndarray]:
-        """The union of every lane's own candidate lists, as sorted keys."""
+        """The union of every lane's own candidate lists, as sorted keys: each built
+        where ``simulate`` built that lane's, at its half-skin reference."""
         first = self.packings[0]
         n_walls = max(len(first.wall_point), 1)
         pairs, walls = [self.pair_keys[:0]], [self.wall_keys[:0]]
         for b, contacts in enumerate(self.contacts):
-            position = np.stack([self.state.x[:, b], self.state.y[:, b]], axis=1)
+            position = np.stack([self.reference[0][:, b], self.reference[1][:, b]], axis=1)
             pair_i, pair_j = build_pairs(position, first.radius, contacts.skin)
             wall_of, wall_particle = build_wall_contacts(position, first.radius,
                                                          first.wall_point, first.wall_normal,
@@ -145,6 +153,7 @@ class _Batch:
         """New shared lists, coefficient rows per lane, slips carried per lane."""
         first = self.packings[0]
         n, width, n_walls = self.n, self.width, max(len(first.wall_point), 1)
+        self._move_references(waiting)
         pair_keys, wall_keys = self._lists()
         pair_i, pair_j = pair_keys // n, pair_keys % n
         wall_particle, wall_of = wall_keys // n_walls, wall_keys % n_walls
@@ -153,8 +162,8 @@ class _Batch:
         # the Hertz law's columns only: ensembles run Hertz contacts (ensemble_supported)
         pair_rows = np.empty((HERTZ_COLUMNS, len(pair_keys), width))
         wall_rows = np.empty((HERTZ_COLUMNS, len(wall_keys), width))
-        pair_slip = np.empty((len(pair_keys), width))
-        wall_slip = np.empty((len(wall_keys), width))
+        pair_slip = ensemble.zeros((len(pair_keys), width))
+        wall_slip = ensemble.zeros((len(wall_keys), width))
         for b, (p, c) in enumerate(zip(self.packings, self.contacts)):
             pair_rows[:, :, b] = pair_coefficients(
                 p.radius, p.mass, p.youngs_modulus, p.poisson_ratio, pair_i, pair_j,
@@ -168,8 +177,8 @@ class _Batch:
             wall_slip[:, b] = carry_over(old_particle, old_wall, self.state.wall_slip[:, b],
                                          wall_particle, wall_of, n_walls)
         self.pair_keys, self.wall_keys = pair_keys, wall_keys
-        self.pair_rows = ensemble.LawRows(*(np.ascontiguousarray(r) for r in pair_rows))
-        self.wall_rows = ensemble.LawRows(*(np.ascontiguousarray(r) for r in wall_rows))
+        self.pair_rows = ensemble.LawRows(*(_aligned(r) for r in pair_rows))
+        self.wall_rows = ensemble.LawRows(*(_aligned(r) for r in wall_rows))
         self.state = self.state._replace(pair_slip=pair_slip, wall_slip=wall_slip)
         self.scratch = [ensemble.new_fields(n, len(pair_keys), len(wall_keys), width)
                         for _ in range(3)]
@@ -178,14 +187,14 @@ class _Batch:
                                           first.mass, first.inertia, first.wall_point,
                                           first.wall_normal, self.sensor_slot,
                                           first.position[:, 0].copy())
-        self._move_references(waiting)
 
     def _move_references(self, waiting):
         """Half-skin references: every lane's at the start, then only of the running
-        lanes, of the chunks that stopped to rebuild (``waiting``, (B,) bool), that have
-        moved half a skin: those whose own lists ``simulate`` rebuilds at this step."""
+        lanes, of the chunks that stopped (``waiting``, (B,) bool), that have moved half
+        a skin: those whose own lists ``simulate`` rebuilds at this step. A chunk that
+        paused while another rebuilds has no such lane: its lists stay as they were."""
         if self.reference is None:
-            self.reference = (self.state.x.copy(), self.state.y.copy())
+            self.reference = (_aligned(self.state.x), _aligned(self.state.y))
             return
         moved = (self.state.x - self.reference[0]) ** 2 + (self.state.y - self.reference[1]) ** 2
         due = (moved.max(axis=0) > self.schedule.half_skin_sq) & \
@@ -196,8 +205,7 @@ class _Batch:
 
     def run(self, threads: int) -> list[Run]:
         chunks = max(1, min(threads, numba.config.NUMBA_NUM_THREADS, self.width))
-        bounds = np.array([round(k * self.width / chunks) for k in range(chunks + 1)],
-                          np.int64)
+        bounds = ensemble.chunk_bounds(self.width, chunks)
         chunk_step = np.zeros(chunks, np.int64)
         chunk_status = np.full(chunks, dem.REBUILD, np.int64)  # REBUILD: (still) to run
         previous = numba.get_num_threads()

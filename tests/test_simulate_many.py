@@ -110,3 +110,14 @@ def test_the_ensemble_law_compiles_to_packed_sqrt(loop):
     asm = fresh.inspect_asm(fresh.signatures[0])
     assert re.search(r"vsqrtpd\s+%[yz]mm", asm)  # packed sqrt: the law runs lanes in vectors
     assert re.search(r"vdivpd\s+%[yz]mm", asm)
+
+
+def test_two_threads_chunks_share_no_cache_line():
+    from granchan.kernels.ensemble import LINE_LANES, chunk_bounds, zeros
+
+    for width in (16, 17, 32, 64, 100, 128):
+        bounds = chunk_bounds(width, 2)
+        assert bounds[0] == 0 and bounds[-1] == width and (np.diff(bounds) > 0).all()
+        assert all(b % LINE_LANES == 0 for b in bounds[:-1])
+        assert zeros((3, width)).ctypes.data % 64 == 0
+    assert list(chunk_bounds(5, 2)) == [0, 2, 5]  # narrower than two lines: split evenly

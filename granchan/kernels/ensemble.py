@@ -24,7 +24,8 @@ does, in the same order, so its numbers are the scalar run's bit for bit
 runs each chunk's whole time loop on its own thread. A chunk returns
 REBUILD when one of its running lanes has moved half a skin from its
 reference (where its own lists were last built; the caller then rebuilds
-the shared lists for all);
+the shared lists, the union of every lane's own lists), and the other chunks
+pause at their next step, so that all go on again together on their threads;
 a lane that goes unstable stops alone: its status and step are recorded and
 it is no longer sampled, checked or written, while the other lanes go on.
 """
@@ -38,7 +39,7 @@ from numba import prange
 from granchan.kernels import _jit, dem, lane_law, lanes, law
 from granchan.kernels._jit import jit
 
-RUNNING = lanes.RUNNING
+RUNNING = lanes.RUNNING  # a lane's status while it runs, and a chunk's
 
 # The integrated state of B lanes: x, y, vx, vy, angle, omega (N, B);
 # pair_slip (P, B); wall_slip (Q, B); ledger (4, B) (D_n, D_t, D_c, W_K)
@@ -61,10 +62,34 @@ LaneOutputs = namedtuple("LaneOutputs", ["sensor_force", "energy", "position", "
 Lanes = namedtuple("Lanes", ["status", "stopped", "deepest"])
 
 
+LINE_LANES = 8  # lanes (float64) per 64-byte cache line
+
+
+def zeros(shape):
+    """np.zeros whose data starts on a cache line: with chunk bounds at multiples of
+    LINE_LANES and a width that is one too, two threads' chunks share no cache line
+    (each row of a (rows, B) block would otherwise share one at the boundary)."""
+    count = int(np.prod(shape))
+    buffer = np.zeros(count + LINE_LANES)
+    start = (-buffer.ctypes.data % 64) // 8
+    return buffer[start:start + count].reshape(shape)
+
+
+def chunk_bounds(width, chunks):
+    """Lane bounds of ``chunks`` near-equal chunks, at multiples of LINE_LANES where
+    every chunk keeps at least one line."""
+    if width >= chunks * LINE_LANES:
+        lines = -(-width // LINE_LANES)
+        bounds = [min(width, LINE_LANES * (k * lines // chunks)) for k in range(chunks + 1)]
+    else:
+        bounds = [round(k * width / chunks) for k in range(chunks + 1)]
+    return np.array(bounds, np.int64)
+
+
 def new_fields(n, n_pairs, n_wall, width):
     """Zeroed :data:`Fields` for ``width`` lanes."""
-    return Fields(*(np.zeros((n, width)) for _ in range(6)), np.zeros((n_pairs, width)),
-                  np.zeros((n_wall, width)), np.zeros((4, width)))
+    return Fields(*(zeros((n, width)) for _ in range(6)), zeros((n_pairs, width)),
+                  zeros((n_wall, width)), zeros((4, width)))
 
 
 # Per-lane sums of one evaluation, each (B,): the four ledger rates, PE, E_s,
@@ -78,9 +103,9 @@ Probe = namedtuple("Probe", ["rate_dn", "rate_dt", "rate_dc", "rate_wk", "elasti
 
 def new_probe(n_pairs, n_sensors, width):
     """Zeroed :data:`Probe` scratch for ``width`` lanes."""
-    return Probe(*(np.zeros(width) for _ in range(7)), np.zeros((n_sensors, width)),
-                 np.zeros((n_sensors, width)), np.zeros((n_pairs, width)), np.zeros(width),
-                 np.zeros(width), np.zeros(width))
+    return Probe(*(zeros(width) for _ in range(7)), zeros((n_sensors, width)),
+                 zeros((n_sensors, width)), zeros((n_pairs, width)), zeros(width),
+                 zeros(width), zeros(width))
 
 
 @jit(inline="always")
@@ -135,6 +160,17 @@ def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncat
 
 
 @jit(inline="always")
+def _rebuild_asked(chunk_status):
+    """Has a chunk stopped for a rebuild? The others then pause at their next step
+    (their lanes not due, their lists unchanged: the same numbers), so that all
+    chunks go on together on their threads after it, not the one that asked alone."""
+    for k in range(chunk_status.shape[0]):
+        if chunk_status[k] == dem.REBUILD:
+            return True
+    return False
+
+
+@jit(inline="always")
 def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_rows,
                wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
                lane_state, probe):
@@ -147,7 +183,7 @@ def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_r
             return step
         moved = 0.0 if at_end else lanes.moved_sq(lo, hi, state, reference_x, reference_y,
                                                   lane_state.status)
-        if moved > schedule.half_skin_sq:
+        if moved > schedule.half_skin_sq or (not at_end and _rebuild_asked(chunk_status)):
             chunk_status[k] = dem.REBUILD
             return step
         for stage_index in range(4):
@@ -183,10 +219,14 @@ def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, acc, stage,
     built; outputs: :data:`LaneOutputs`; lane_state: :data:`Lanes`; probe: scratch
     (:func:`new_probe`). Runs the chunks whose chunk_status is not DONE
     (a finished chunk is DONE); sets chunk_status[k] (DONE or REBUILD) and
-    chunk_step[k] (the step reached).
+    chunk_step[k] (the step reached). A chunk that stops to rebuild makes the
+    others pause at their next step (REBUILD too, with no lane due).
     """
-    for k in prange(bounds.shape[0] - 1):
+    for k in range(bounds.shape[0] - 1):
         if chunk_status[k] != dem.DONE:
+            chunk_status[k] = RUNNING
+    for k in prange(bounds.shape[0] - 1):
+        if chunk_status[k] == RUNNING:
             chunk_step[k] = _run_chunk(k, chunk_status, bounds[k], bounds[k + 1], chunk_step[k],
                                        state, k_stage, acc, stage, pair_rows, wall_rows,
                                        topology, options, schedule, reference_x, reference_y,
