@@ -80,12 +80,11 @@ $(RUNS_STAMP): $(CHAIN_CONFIGS) $(VARIANT_CONFIGS) $(SPEED_CONFIGS) $(SIM_CODE) 
 	$(GRANCHAN) plot all --runs-only --jobs $(JOBS) --cache $(CACHE)
 	@touch $@
 
-$(FIG_DIR)/fig3.png: configs/chain64.toml
-$(FIG_DIR)/fig4.png: $(CHAIN_CONFIGS)
-$(addprefix $(FIG_DIR)/,fig5.png fig6.png fig7.png fig9.png fig10.png fig11.png): $(VARIANT_CONFIGS)
-$(addprefix $(FIG_DIR)/,fig8.png fig12.png fig13.png): $(SPEED_CONFIGS)
-$(FIGURES): $(FIG_DIR)/%.png: $(SIM_CODE) $(PLOT_CODE) | $(RUNS_STAMP)
-	$(GRANCHAN) plot $* -o $(FIG_DIR) --cache $(CACHE) --quiet
+# Every figure in one process (a process per figure spent ~2 s each on start-up
+# and imports); `make fig6` and the other aliases draw them all too.
+$(FIGURES) &: $(CHAIN_CONFIGS) $(VARIANT_CONFIGS) $(SPEED_CONFIGS) $(SIM_CODE) $(PLOT_CODE) \
+  | $(RUNS_STAMP)
+	$(GRANCHAN) plot all -o $(FIG_DIR) --cache $(CACHE) --quiet
 
 $(FIG_DIR)/REPORT.md: $(CHAIN_CONFIGS) $(VARIANT_CONFIGS) $(SPEED_CONFIGS) $(SIM_CODE) \
   configs/chain64-plastic.toml configs/hex121-plastic.toml \
