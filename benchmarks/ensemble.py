@@ -4,11 +4,15 @@ For B = 1, 4, 8, ..., 128 members of the paper's 1-2-1 run (configs/hex121.toml,
 each member with its own friction and striker speed) on 1 and 2 threads it
 prints the wall time of ``simulate_many`` per bead, step and run (best of
 --repeat), next to the single-run kernel (``simulate`` one after another);
-then the runs per minute of --points paper runs of the full duration, both
-ways, and the bytes per bead and run the batch's arrays take (working arrays
-and outputs apart; B = 1 runs the single-run kernel). Usage:
+then the same for --paper-width members of the paper's whole 2 ms run (the
+first 0.2 ms of the table is the wave's first beads only, with most contacts
+open: the whole run costs more per step), then the runs per minute of
+--points paper runs of the full duration, both ways, and the bytes per bead
+and run the batch's arrays take (working arrays and outputs apart; B = 1
+runs the single-run kernel). Usage:
 
-    python benchmarks/ensemble.py [--duration 2e-4] [--repeat 3] [--points 64] [--clock cpu]
+    python benchmarks/ensemble.py [--duration 2e-4] [--repeat 3] [--points 64]
+                                  [--paper-width 64] [--clock cpu]
 
 ``--clock cpu`` times with this process's CPU time instead of the wall clock:
 on a machine shared with other jobs it measures the kernel rather than the
@@ -63,6 +67,8 @@ def main():
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--points", type=int, default=64)
     parser.add_argument("--clock", choices=sorted(CLOCK), default="wall")
+    parser.add_argument("--paper-width", type=int, default=64,
+                        help="members of the whole-duration paper run row")
     args = parser.parse_args()
     global clock
     clock = CLOCK[args.clock]
@@ -84,6 +90,13 @@ def main():
             print(f"| {width} | {threads} | {seconds / (steps * beads * width) * 1e9:.1f} | "
                   f"{working:.0f} | {output:.0f} |", flush=True)
     paper = load_config("configs/hex121.toml")
+    paper_steps = int(round(paper.solver.duration / paper.solver.dt))
+    configs = members(paper, args.paper_width)
+    for threads in (1, 2):  # the whole 2 ms: the wave crosses every contact
+        seconds = best_of(1, lambda: simulate_many(configs, threads=threads))
+        print(f"paper run (2 ms), B = {args.paper_width}, {threads} thread(s): "
+              f"{seconds / (paper_steps * beads * args.paper_width) * 1e9:.1f} ns / bead / "
+              "step / run", flush=True)
     configs = members(paper, args.points)
     alone = best_of(1, lambda: [simulate(c) for c in configs])
     together = best_of(1, lambda: simulate_many(configs))

@@ -22,6 +22,8 @@ result says why, as ``simulate``'s would); the others finish.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
 from typing import Sequence
 
 import numba
@@ -208,20 +210,25 @@ class _Batch:
         bounds = ensemble.chunk_bounds(self.width, chunks)
         chunk_step = np.zeros(chunks, np.int64)
         chunk_status = np.full(chunks, dem.REBUILD, np.int64)  # REBUILD: (still) to run
-        previous = numba.get_num_threads()
-        numba.set_num_threads(chunks)
-        try:
+        options = law_options(self.configs[0])
+
+        def advance(k: int) -> None:
+            chunk_step[k] = ensemble.integrate_chunk(
+                k, chunk_status, bounds[k], bounds[k + 1], chunk_step[k], self.state,
+                *self.scratch, self.pair_rows, self.wall_rows, self.topology, options,
+                self.schedule, *self.reference, self.outputs, self.lanes, self.probe)
+
+        with ThreadPoolExecutor(chunks) if chunks > 1 else nullcontext() as pool:
             while True:
-                ensemble.integrate_many(bounds, chunk_step, chunk_status, self.state,
-                                        *self.scratch, self.pair_rows, self.wall_rows,
-                                        self.topology, law_options(self.configs[0]),
-                                        self.schedule, *self.reference, self.outputs,
-                                        self.lanes, self.probe)
+                due = np.flatnonzero(chunk_status == dem.REBUILD)
+                chunk_status[due] = ensemble.RUNNING
+                if pool is None:
+                    advance(0)
+                else:
+                    list(pool.map(advance, due))  # (re-raises a chunk's exception)
                 if not (chunk_status == dem.REBUILD).any():
                     break
                 self._rebuild(np.repeat(chunk_status == dem.REBUILD, np.diff(bounds)))
-        finally:
-            numba.set_num_threads(previous)
         return [self._result(b) for b in range(self.width)]
 
     def _result(self, b: int) -> Run:

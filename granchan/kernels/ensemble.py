@@ -20,8 +20,8 @@ tests/test_simulate_many.py). What makes it vectorize (docs/kernels.md):
 Each lane does exactly what the scalar :func:`granchan.kernels.rk4.integrate`
 does, in the same order, so its numbers are the scalar run's bit for bit
 (an open contact adds exact zeros; the sums start at +0.0 and so never meet
--0.0). Lanes are split into chunks ``bounds[k]:bounds[k + 1]``; ``prange``
-runs each chunk's whole time loop on its own thread. A chunk returns
+-0.0). Lanes are split into chunks ``bounds[k]:bounds[k + 1]``, each chunk's
+whole time loop on its own thread (:func:`integrate_chunk`). A chunk returns
 REBUILD when one of its running lanes has moved half a skin from its
 reference (where its own lists were last built; the caller then rebuilds
 the shared lists, the union of every lane's own lists), and the other chunks
@@ -34,8 +34,6 @@ import sys
 from collections import namedtuple
 
 import numpy as np
-from numba import prange
-
 from granchan.kernels import _jit, dem, lane_law, lanes, law
 from granchan.kernels._jit import jit
 
@@ -206,31 +204,29 @@ def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_r
         step += 1
 
 
-@jit(parallel=True)
-def integrate_many(bounds, chunk_step, chunk_status, state, k_stage, acc, stage,
-                   pair_rows, wall_rows, topology, options, schedule, reference_x,
-                   reference_y, outputs, lane_state, probe):
-    """Advance every chunk of lanes (bounds[k]:bounds[k + 1]) by RK4 from chunk_step[k].
+@jit
+def integrate_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_rows,
+                    wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
+                    lane_state, probe):
+    """Advance chunk k (lanes lo:hi) by RK4 from ``step``; returns the step reached and
+    sets chunk_status[k] (DONE, or REBUILD: to run again after a rebuild).
 
     state, k_stage, acc, stage: :data:`Fields` (the last three scratch);
     pair_rows, wall_rows: :data:`LawRows`; topology: :data:`Topology`;
     options: dem.LawOptions; schedule: dem.Schedule (its step_end for all
     chunks); reference_x, reference_y (N, B): positions when the lists were
-    built; outputs: :data:`LaneOutputs`; lane_state: :data:`Lanes`; probe: scratch
-    (:func:`new_probe`). Runs the chunks whose chunk_status is not DONE
-    (a finished chunk is DONE); sets chunk_status[k] (DONE or REBUILD) and
-    chunk_step[k] (the step reached). A chunk that stops to rebuild makes the
-    others pause at their next step (REBUILD too, with no lane due).
+    built; outputs: :data:`LaneOutputs`; lane_state: :data:`Lanes`; probe:
+    scratch (:func:`new_probe`). The chunks of a batch run at once, each in
+    its own thread (granchan.ensemble; this kernel releases the GIL): a
+    chunk whose status is RUNNING runs; one that stops to rebuild sets
+    REBUILD, and every other chunk then pauses at its next step (REBUILD too,
+    with no lane due). Threads rather than a ``prange``: each call counts
+    references on its own copies of the array descriptors, where one
+    parallel loop's threads shared (and fought over) the same counters.
     """
-    for k in range(bounds.shape[0] - 1):
-        if chunk_status[k] != dem.DONE:
-            chunk_status[k] = RUNNING
-    for k in prange(bounds.shape[0] - 1):
-        if chunk_status[k] == RUNNING:
-            chunk_step[k] = _run_chunk(k, chunk_status, bounds[k], bounds[k + 1], chunk_step[k],
-                                       state, k_stage, acc, stage, pair_rows, wall_rows,
-                                       topology, options, schedule, reference_x, reference_y,
-                                       outputs, lane_state, probe)
+    return _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_rows,
+                      wall_rows, topology, options, schedule, reference_x, reference_y,
+                      outputs, lane_state, probe)
 
 
 # this kernel compiles in dem's, lanes' and law's: its cache must follow those files
