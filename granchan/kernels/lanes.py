@@ -161,8 +161,8 @@ def sensors(lo, hi, topology, probe):
 def combine(lo, hi, stage_index, state, k_stage, acc, stage, dt):
     """RK4's element-wise update after stage ``stage_index`` (0-3), as rk4.integrate's.
 
-    state stays the step's start until stage 3 (rk4's y0, a copy of it, has the
-    same bits); stage 0's derivative was evaluated into acc (rk4's first k).
+    state stays the step's start until stage 3 (as in rk4.integrate); stage 0's
+    derivative was evaluated into acc (rk4's first k).
     """
     for f in range(9):
         combine_block(lo, hi, stage_index, state[f], k_stage[f], acc[f], stage[f], dt)

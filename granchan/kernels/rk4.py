@@ -19,24 +19,23 @@ from granchan.kernels._jit import jit
 
 
 @jit(parallel=True)
-def _first_threaded(state, k_stage, start, acc, stage, half):
+def _first_threaded(state, k_stage, acc, stage, half):
     for k in prange(state.shape[0]):
-        start[k] = state[k]
         acc[k] = k_stage[k]
-        stage[k] = start[k] + half * k_stage[k]
+        stage[k] = state[k] + half * k_stage[k]
 
 
 @jit(parallel=True)
-def _middle_threaded(start, k_stage, acc, stage, h):
-    for k in prange(start.shape[0]):
+def _middle_threaded(state, k_stage, acc, stage, h):
+    for k in prange(state.shape[0]):
         acc[k] += 2.0 * k_stage[k]
-        stage[k] = start[k] + h * k_stage[k]
+        stage[k] = state[k] + h * k_stage[k]
 
 
 @jit(parallel=True)
-def _last_threaded(start, k_stage, acc, state, sixth):
-    for k in prange(start.shape[0]):
-        state[k] = start[k] + sixth * (acc[k] + k_stage[k])
+def _last_threaded(state, k_stage, acc, sixth):
+    for k in prange(state.shape[0]):
+        state[k] = state[k] + sixth * (acc[k] + k_stage[k])
 
 
 @jit
@@ -63,7 +62,8 @@ def integrate(state, step, contacts, bodies, options, sensing, schedule, referen
     n = bodies.radius.shape[0]
     at = dem.layout(n, contacts.pair_i.shape[0], contacts.wall_of.shape[0])
     n_sensors = outputs.sensor_force.shape[1]
-    start = np.empty(at.total)
+    # no copy of the step's start: state is y_n until the last update (stages 2-4
+    # evaluate ``stage``; only stage 1's truncation writes state, before any use)
     stage = np.empty(at.total)
     acc = np.empty(at.total)
     k_stage = np.empty(at.total)
@@ -97,13 +97,12 @@ def integrate(state, step, contacts, bodies, options, sensing, schedule, referen
             return dem.DONE, step, deepest
 
         if threaded:
-            _first_threaded(state, k_stage, start, acc, stage, half)
+            _first_threaded(state, k_stage, acc, stage, half)
         else:
             for k in range(total):
-                start[k] = state[k]
                 acc[k] = k_stage[k]
-                stage[k] = start[k] + half * k_stage[k]
-        for coefficient in (half, dt):  # stages 2 and 3: acc += 2 k, stage = start + c k
+                stage[k] = state[k] + half * k_stage[k]
+        for coefficient in (half, dt):  # stages 2 and 3: acc += 2 k, stage = y_n + c k
             if threaded:
                 parallel.evaluate(stage, k_stage, contacts, bodies, options, False, False,
                                   sensing, probe, incidence, scratch)
@@ -111,21 +110,21 @@ def integrate(state, step, contacts, bodies, options, sensing, schedule, referen
                 dem.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing,
                              probe)
             if threaded:
-                _middle_threaded(start, k_stage, acc, stage, coefficient)
+                _middle_threaded(state, k_stage, acc, stage, coefficient)
             else:
                 for k in range(total):
                     acc[k] += 2.0 * k_stage[k]
-                    stage[k] = start[k] + coefficient * k_stage[k]
+                    stage[k] = state[k] + coefficient * k_stage[k]
         if threaded:
             parallel.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing,
                               probe, incidence, scratch)
         else:
             dem.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing, probe)
         if threaded:
-            _last_threaded(start, k_stage, acc, state, sixth)
+            _last_threaded(state, k_stage, acc, sixth)
         else:
             for k in range(total):
-                state[k] = start[k] + sixth * (acc[k] + k_stage[k])
+                state[k] = state[k] + sixth * (acc[k] + k_stage[k])
         step += 1
 
 
