@@ -156,7 +156,9 @@ class _Stepper:
     def __init__(self, config: Config, packing: Packing):
         self.integrator = config.solver.integrator
         self.threads = max(1, min(config.solver.threads, numba.config.NUMBA_NUM_THREADS))
-        self.carry = np.zeros(verlet.carry_size(packing.size))
+        # Verlet's accelerations carried between steps (RK4 carries none)
+        verlet_run = self.integrator == "verlet"
+        self.carry = np.zeros(verlet.carry_size(packing.size) if verlet_run else 0)
         self._lists = None
         self._incidence = None
 
