@@ -168,12 +168,25 @@ def _rebuild_asked(chunk_status):
     return False
 
 
-@jit(inline="always")
-def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_rows,
-               wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
-               lane_state, probe):
-    """rk4.integrate for chunk k, lanes lo:hi: sets chunk_status[k] (DONE or REBUILD),
-    returns the step reached."""
+@jit
+def integrate_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_rows,
+                    wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
+                    lane_state, probe):
+    """rk4.integrate for chunk k (lanes lo:hi) from ``step``; returns the step reached and
+    sets chunk_status[k] (DONE, or REBUILD: to run again after a rebuild).
+
+    state, k_stage, acc, stage: :data:`Fields` (the last three scratch);
+    pair_rows, wall_rows: :data:`LawRows`; topology: :data:`Topology`;
+    options: dem.LawOptions; schedule: dem.Schedule (its step_end for all
+    chunks); reference_x, reference_y (N, B): positions when the lists were
+    built; outputs: :data:`LaneOutputs`; lane_state: :data:`Lanes`; probe:
+    scratch (:func:`new_probe`). The chunks of a batch run at once, each in
+    its own thread (granchan.ensemble; this kernel releases the GIL): a chunk
+    that stops to rebuild sets REBUILD, and every other chunk then pauses at
+    its next step (REBUILD too, with no lane due). One thread ran this faster
+    than the ``prange`` kernel it replaced (docs/kernels.md); two threads in
+    one process still scale poorly there, for a reason not found.
+    """
     while True:
         at_end = step >= schedule.step_end
         if at_end and step < schedule.total_steps:
@@ -202,31 +215,6 @@ def _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_r
                     return step
             lanes.combine(lo, hi, stage_index, state, k_stage, acc, stage, schedule.dt)
         step += 1
-
-
-@jit
-def integrate_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_rows,
-                    wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
-                    lane_state, probe):
-    """Advance chunk k (lanes lo:hi) by RK4 from ``step``; returns the step reached and
-    sets chunk_status[k] (DONE, or REBUILD: to run again after a rebuild).
-
-    state, k_stage, acc, stage: :data:`Fields` (the last three scratch);
-    pair_rows, wall_rows: :data:`LawRows`; topology: :data:`Topology`;
-    options: dem.LawOptions; schedule: dem.Schedule (its step_end for all
-    chunks); reference_x, reference_y (N, B): positions when the lists were
-    built; outputs: :data:`LaneOutputs`; lane_state: :data:`Lanes`; probe:
-    scratch (:func:`new_probe`). The chunks of a batch run at once, each in
-    its own thread (granchan.ensemble; this kernel releases the GIL): a
-    chunk whose status is RUNNING runs; one that stops to rebuild sets
-    REBUILD, and every other chunk then pauses at its next step (REBUILD too,
-    with no lane due). Threads rather than a ``prange``: each call counts
-    references on its own copies of the array descriptors, where one
-    parallel loop's threads shared (and fought over) the same counters.
-    """
-    return _run_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_rows,
-                      wall_rows, topology, options, schedule, reference_x, reference_y,
-                      outputs, lane_state, probe)
 
 
 # this kernel compiles in dem's, lanes' and law's: its cache must follow those files
