@@ -84,8 +84,9 @@ def test_the_pool_runs_a_topology_group_together_with_the_single_runs_numbers(
     import numpy as np
 
     from granchan.fitting import pool as pool_module
-    from granchan.fitting.pool import SimulationPool, _outcome, _simulate_sensors
+    from granchan.fitting.pool import SimulationPool, _outcome, _sensors
     from granchan.model.config import load_config
+    from granchan.simulate import simulate
 
     text = ('[geometry]\nkind = "chain"\nbeads = 6\n[contact]\ntangential = false\n'
             '[solver]\nduration = 4e-5\n')
@@ -102,7 +103,7 @@ def test_the_pool_runs_a_topology_group_together_with_the_single_runs_numbers(
     if workers == 1:  # (in a worker the patch is not seen)
         assert widths == [8]
     for config, outcome in zip(configs, outcomes):
-        alone = _outcome(_simulate_sensors(config))
+        alone = _outcome(_sensors(simulate(config)))
         np.testing.assert_array_equal(outcome.force, alone.force)
         np.testing.assert_array_equal(outcome.peak_force, alone.peak_force)
         assert outcome.status == alone.status

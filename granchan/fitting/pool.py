@@ -27,17 +27,16 @@ from granchan.ensemble import simulate_many
 from granchan.simulate import simulate
 
 
-def _simulate_sensors(config: Config):
-    result = simulate(config)
+def _sensors(result) -> tuple:
+    """What a worker sends back of a run: its sensor traces and status."""
     return result.sensor_time, result.sensor_force, result.status, result.message
 
 
 def _simulate_group(configs: list[Config]) -> list[tuple]:
-    """_simulate_sensors of each config; several (one topology) as one ensemble batch."""
+    """_sensors of each config's run; several (one topology) as one ensemble batch."""
     if len(configs) == 1:
-        return [_simulate_sensors(configs[0])]
-    runs = simulate_many(configs, threads=configs[0].solver.threads)
-    return [(r.sensor_time, r.sensor_force, r.status, r.message) for r in runs]
+        return [_sensors(simulate(configs[0]))]
+    return [_sensors(r) for r in simulate_many(configs, threads=configs[0].solver.threads)]
 
 
 def _ignore_sigint():
@@ -60,9 +59,9 @@ class SimulationPool:
     or more and kept for the pool's life, since a fit sends many small
     batches. A batch of one, or ``workers == 1``, runs in this process.
     Workers are spawned (they load the kernels from Numba's cache, once per
-    fit): this process may have run an ensemble batch, whose threaded kernel
-    starts Numba's thread pool, and a process with that pool running is not
-    safe to fork. With ``scheduler`` (a Dask scheduler address or Client) the
+    fit), as the sweep executor's are: this process may have run threaded
+    kernels, and forking a process whose thread pool has run is not safe (a
+    fork after an in-process ensemble batch deadlocked the pool). With ``scheduler`` (a Dask scheduler address or Client) the
     batches go to that cluster through granchan.batch.executor's
     DaskExecutor, the executor layer sweeps use.
 
