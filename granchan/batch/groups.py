@@ -39,6 +39,8 @@ def plan(configs: Sequence, workers: int = 1) -> list[list[int]]:
     to ``workers`` parts while each stays MIN_WIDTH wide; every other config
     is a batch of its own (the single-run kernel).
     """
+    if len(configs) < MIN_WIDTH:  # no group can be wide enough: skip building packings
+        return [[index] for index in range(len(configs))]
     from granchan.ensemble import group_key
     from granchan.model.geometry import build_packing
     from granchan.model.precompress import precompress
