@@ -86,14 +86,18 @@ def _simulate_to(config_text: str, name: str, path: str) -> str:
     Raises SimulationError (picklable: one message) for an unstable run,
     which is then not cached.
     """
+    _simulate_one(load_config(text=config_text, name=name), path)
+    return path
+
+
+def _simulate_one(config: Config, path, progress=None) -> None:
+    """Simulate one config and write its run file; SimulationError if it went unstable."""
     from granchan.simulate import simulate
 
-    config = load_config(text=config_text, name=name)
-    result = simulate(config)
+    result = simulate(config, progress=progress)
     if not result.complete:
-        raise SimulationError(f"{name}: run stopped: {result.message}")
+        raise SimulationError(f"{config.name}: run stopped: {result.message}")
     write_run(path, config, result)
-    return path
 
 
 def _simulate_together(configs: list[Config], paths: list[Path]) -> None:
@@ -212,8 +216,6 @@ class RunCache:
 
     @staticmethod
     def _simulate_here(batches, missing, targets, bar: Progress, task) -> None:
-        from granchan.simulate import simulate
-
         done = 0
         for batch in batches:
             if len(batch) > 1:
@@ -229,10 +231,7 @@ class RunCache:
             def step(steps: int, total: int) -> None:
                 bar.update(task, completed=done + steps / max(total, 1))
 
-            result = simulate(config, progress=step)
-            if not result.complete:
-                raise SimulationError(f"{config.name}: run stopped: {result.message}")
-            write_run(path, config, result)
+            _simulate_one(config, path, progress=step)
             done += 1
             bar.update(task, completed=done)
 
