@@ -117,3 +117,23 @@ def test_a_killed_worker_costs_only_its_own_task(tmp_path):
     assert [o.value for o in outcomes if o.ok] == [0, 4, 9]
     assert not outcomes[1].ok and "worker process died" in outcomes[1].error
     assert "2 times" in outcomes[1].error
+
+
+def test_processes_spawned_in_the_block_start_with_sigint_ignored():
+    """A Ctrl-C while a spawned worker still imports must not reach Python's default
+    handler there (it printed a KeyboardInterrupt traceback); the parent's handler is
+    back after the block."""
+    import multiprocessing
+    import signal
+
+    from granchan.batch.executor import sigint_ignored_in_children
+
+    before = signal.getsignal(signal.SIGINT)
+    context = multiprocessing.get_context("spawn")
+    with sigint_ignored_in_children():
+        pool = context.Pool(1)
+    with pool:
+        assert pool.apply(signal.getsignal, (signal.SIGINT,)) == signal.SIG_IGN
+    assert signal.getsignal(signal.SIGINT) is before
+    with context.Pool(1) as plain:  # without the block: Python's KeyboardInterrupt handler
+        assert plain.apply(signal.getsignal, (signal.SIGINT,)) == signal.default_int_handler

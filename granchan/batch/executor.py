@@ -44,7 +44,9 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import threading
 from collections import deque
+from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing.connection import wait as connection_wait
 from typing import Any, Callable, Iterable, Iterator
@@ -122,6 +124,27 @@ class SerialExecutor(Executor):
             yield call_task(function, index, item)
 
 
+@contextmanager
+def sigint_ignored_in_children():
+    """Processes spawned inside this block start with SIGINT ignored.
+
+    An ignored signal stays ignored across exec, and Python then installs no
+    KeyboardInterrupt handler, so a Ctrl-C that reaches the process group
+    while a spawned worker is still starting (importing granchan and Numba,
+    before its initializer runs) cannot print a traceback from it. The
+    parent ignores SIGINT only while it starts the processes (main thread
+    only: elsewhere signals cannot be set, and nothing is changed).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _worker_start(warm_up):
     """Initializer of a local worker process: signals, then the caller's warm-up."""
     # Ctrl-C reaches the whole process group: the parent handles it and
@@ -160,7 +183,8 @@ class _Worker:
     def __init__(self, context, warm_up):
         self.connection, child = context.Pipe()
         self.process = context.Process(target=_worker_main, args=(child, warm_up), daemon=True)
-        self.process.start()
+        with sigint_ignored_in_children():
+            self.process.start()
         child.close()
         self.task: int | None = None
 

@@ -100,8 +100,11 @@ class SimulationPool:
 
     def _on_workers(self, batches: list[list[Config]]) -> list[tuple]:
         if self._executor is None:
-            self._executor = multiprocessing.get_context("spawn").Pool(
-                self.workers, initializer=_ignore_sigint)
+            from granchan.batch.executor import sigint_ignored_in_children
+
+            with sigint_ignored_in_children():  # (also while each worker starts up)
+                self._executor = multiprocessing.get_context("spawn").Pool(
+                    self.workers, initializer=_ignore_sigint)
         try:
             done = self._executor.map(_simulate_group, batches, chunksize=1)
         except KeyboardInterrupt:
