@@ -7,7 +7,8 @@ duration and sampling, and the two model switches ``contact.coulomb_normal_force
 and ``contact.torque_arm``; anything that only changes contact coefficients
 or the initial state (damping, friction, tangential model, wall stiffness,
 striker speed, precompression) may differ. Each group of two or more RK4
-configs runs as one batch; the rest (Verlet, a group of one) run through
+configs runs as one batch (with ``threads``, as up to that many batches, one
+per thread); the rest (Verlet, a group of one) run through
 :func:`granchan.simulate.simulate` as before. Every result is bit for bit
 what ``simulate`` returns for its config (tests/test_simulate_many.py),
 ``rebuilds`` included: the shared lists are rebuilt whenever a member's own
@@ -23,7 +24,6 @@ result says why, as ``simulate``'s would); the others finish.
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
-from contextlib import nullcontext
 from typing import Sequence
 
 import numba
@@ -46,8 +46,11 @@ HERTZ_COLUMNS = FRICTION + 1  # [A, K_coef, cn_coef, ct_coef, mu] of a coefficie
 def simulate_many(configs: Sequence[Config], threads: int = 1) -> list[Run]:
     """One Run per config, in order (see the module docstring).
 
-    threads: the batch of a group is split into this many chunks (capped at
-    Numba's thread pool and the group size), each its own time loop on a thread.
+    threads: each group is split into up to this many batches (capped at Numba's
+    thread count; at multiples of 8 members where each keeps 8, at least 2 members
+    each), and the batches of all groups run on that many threads, each batch with
+    lists and fields of its own (granchan.kernels.ensemble: one batch shared by two
+    threads ran no faster than on one).
     """
     configs = list(configs)
     results: list[Run | None] = [None] * len(configs)
@@ -58,16 +61,31 @@ def simulate_many(configs: Sequence[Config], threads: int = 1) -> list[Run]:
         key = group_key(config, packing)
         groups.setdefault(key if key is not None else ("alone", index), []).append(
             (index, config, raw, packing))
+    threads = max(1, min(threads, numba.config.NUMBA_NUM_THREADS))
+    batches = []
     for key, members in groups.items():
-        if key[0] == "alone" or len(members) == 1:
+        if key[0] == "alone" or len(members) == 1:  # (on this thread: it may use Numba's pool)
             for index, config, raw, _ in members:
                 results[index] = simulate(config, packing=raw)
             continue
-        batch = _Batch([config for _, config, _, _ in members],
-                       [packing for _, _, _, packing in members])
-        for (index, *_), result in zip(members, batch.run(threads)):
+        bounds = ensemble.chunk_bounds(len(members), max(1, min(threads, len(members) // 2)))
+        batches.extend(members[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:]))
+    if threads > 1 and len(batches) > 1:
+        with ThreadPoolExecutor(min(threads, len(batches))) as pool:
+            outcomes = list(pool.map(_run_batch, batches))
+    else:
+        outcomes = [_run_batch(members) for members in batches]
+    for members, runs in zip(batches, outcomes):
+        for (index, *_), result in zip(members, runs):
             results[index] = result
     return results
+
+
+def _run_batch(members: list) -> list[Run]:
+    """The Runs of a batch's members, (index, config, raw packing, packing) each; the
+    batch is built on the thread that runs it."""
+    return _Batch([config for _, config, _, _ in members],
+                  [packing for *_, packing in members]).run()
 
 
 def _aligned(array: np.ndarray) -> np.ndarray:
@@ -113,13 +131,14 @@ class _Batch:
         n, width = self.n, self.width
         n_samples = self.total_steps // solver.sensor_every + 1
         n_states = self.total_steps // solver.output_every + 1
+        zeros = ensemble.zeros  # (on pages of their own: another thread's batch shares none)
         self.outputs = ensemble.LaneOutputs(
-            np.zeros((width, n_samples, self.n_sensors)),
-            np.zeros((width, n_samples, dem.N_ENERGY)), np.zeros((width, n_states, n, 2)),
-            np.zeros((width, n_states, n, 2)), np.zeros((width, n_states, n)),
-            np.zeros((width, n_states, n)), np.zeros(width))
-        self.lanes = ensemble.Lanes(np.full(width, ensemble.RUNNING, np.int64),
-                                    np.zeros(width, np.int64), np.zeros(width))
+            zeros((width, n_samples, self.n_sensors)), zeros((width, n_samples, dem.N_ENERGY)),
+            zeros((width, n_states, n, 2)), zeros((width, n_states, n, 2)),
+            zeros((width, n_states, n)), zeros((width, n_states, n)), zeros(width))
+        self.lanes = ensemble.Lanes(zeros(width, np.int64), zeros(width, np.int64),
+                                    zeros(width))
+        self.lanes.status[:] = ensemble.RUNNING
         self.pair_keys = self.wall_keys = np.empty(0, np.int64)
         self.rebuilds = np.zeros(width, np.int64)  # each lane's own (simulate's count)
         self.reference = None
@@ -151,11 +170,11 @@ class _Batch:
             walls.append(wall_particle * n_walls + wall_of)
         return np.unique(np.concatenate(pairs)), np.unique(np.concatenate(walls))
 
-    def _rebuild(self, waiting=None):
+    def _rebuild(self):
         """New shared lists, coefficient rows per lane, slips carried per lane."""
         first = self.packings[0]
         n, width, n_walls = self.n, self.width, max(len(first.wall_point), 1)
-        self._move_references(waiting)
+        self._move_references()
         pair_keys, wall_keys = self._lists()
         pair_i, pair_j = pair_keys // n, pair_keys % n
         wall_particle, wall_of = wall_keys // n_walls, wall_keys % n_walls
@@ -190,46 +209,32 @@ class _Batch:
                                           first.wall_normal, self.sensor_slot,
                                           first.position[:, 0].copy())
 
-    def _move_references(self, waiting):
+    def _move_references(self):
         """Half-skin references: every lane's at the start, then only of the running
-        lanes, of the chunks that stopped (``waiting``, (B,) bool), that have moved half
-        a skin: those whose own lists ``simulate`` rebuilds at this step. A chunk that
-        paused while another rebuilds has no such lane: its lists stay as they were."""
+        lanes that have moved half a skin: those whose own lists ``simulate`` rebuilds
+        at this step."""
         if self.reference is None:
             self.reference = (_aligned(self.state.x), _aligned(self.state.y))
             return
         moved = (self.state.x - self.reference[0]) ** 2 + (self.state.y - self.reference[1]) ** 2
         due = (moved.max(axis=0) > self.schedule.half_skin_sq) & \
-            (self.lanes.status == ensemble.RUNNING) & waiting
+            (self.lanes.status == ensemble.RUNNING)
         self.rebuilds += due
         self.reference[0][:, due] = self.state.x[:, due]
         self.reference[1][:, due] = self.state.y[:, due]
 
-    def run(self, threads: int) -> list[Run]:
-        chunks = max(1, min(threads, numba.config.NUMBA_NUM_THREADS, self.width))
-        bounds = ensemble.chunk_bounds(self.width, chunks)
-        chunk_step = np.zeros(chunks, np.int64)
-        chunk_status = np.full(chunks, dem.REBUILD, np.int64)  # REBUILD: (still) to run
+    def run(self) -> list[Run]:
+        """Every lane to the end (or to its instability), on this thread."""
         options = law_options(self.configs[0])
-
-        def advance(k: int) -> None:
-            chunk_step[k] = ensemble.integrate_chunk(
-                k, chunk_status, bounds[k], bounds[k + 1], chunk_step[k], self.state,
-                *self.scratch, self.pair_rows, self.wall_rows, self.topology, options,
-                self.schedule, *self.reference, self.outputs, self.lanes, self.probe)
-
-        with ThreadPoolExecutor(chunks) if chunks > 1 else nullcontext() as pool:
-            while True:
-                due = np.flatnonzero(chunk_status == dem.REBUILD)
-                chunk_status[due] = ensemble.RUNNING
-                if pool is None:
-                    advance(0)
-                else:
-                    list(pool.map(advance, due))  # (re-raises a chunk's exception)
-                if not (chunk_status == dem.REBUILD).any():
-                    break
-                self._rebuild(np.repeat(chunk_status == dem.REBUILD, np.diff(bounds)))
-        return [self._result(b) for b in range(self.width)]
+        step = 0
+        while True:
+            status, step = ensemble.integrate(
+                step, self.state, *self.scratch, self.pair_rows, self.wall_rows,
+                self.topology, options, self.schedule, *self.reference, self.outputs,
+                self.lanes, self.probe)
+            if status != dem.REBUILD:
+                return [self._result(b) for b in range(self.width)]
+            self._rebuild()
 
     def _result(self, b: int) -> Run:
         out, config = self.outputs, self.configs[b]

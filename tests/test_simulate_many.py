@@ -112,12 +112,35 @@ def test_the_ensemble_law_compiles_to_packed_sqrt(loop):
     assert re.search(r"vdivpd\s+%[yz]mm", asm)
 
 
-def test_two_threads_chunks_share_no_cache_line():
-    from granchan.kernels.ensemble import LINE_LANES, chunk_bounds, zeros
+def test_threads_split_a_group_into_batches_at_whole_lines(monkeypatch):
+    from granchan import ensemble
+    from granchan.kernels.ensemble import LINE_LANES, chunk_bounds
 
     for width in (16, 17, 32, 64, 100, 128):
         bounds = chunk_bounds(width, 2)
         assert bounds[0] == 0 and bounds[-1] == width and (np.diff(bounds) > 0).all()
         assert all(b % LINE_LANES == 0 for b in bounds[:-1])
-        assert zeros((3, width)).ctypes.data % 64 == 0
     assert list(chunk_bounds(5, 2)) == [0, 2, 5]  # narrower than two lines: split evenly
+    widths = []
+    run_batch = ensemble._run_batch
+    monkeypatch.setattr(ensemble, "_run_batch", lambda members: widths.append(len(members))
+                        or run_batch(members))
+    runs = configs([[f"striker.velocity={0.5 + 0.1 * k}"] for k in range(17)],
+                   ["solver.duration=2e-6"])
+    batched = ensemble.simulate_many(runs, threads=2)
+    assert sorted(widths) == [8, 9]  # one batch per thread, each its own lists and fields
+    for config, member in zip(runs, batched):
+        assert_same_run(simulate(config), member)
+
+
+def test_batch_arrays_share_no_page_and_start_on_different_cache_sets():
+    from granchan.kernels.ensemble import PAGE_BYTES, zeros
+
+    blocks = [zeros((3, width)) for width in (1, 8, 17, 64, 600)] + [zeros(5, np.int64)]
+    pages = [set(range(b.ctypes.data // PAGE_BYTES,
+                       (b.ctypes.data + b.nbytes - 1) // PAGE_BYTES + 1)) for b in blocks]
+    for k, own in enumerate(pages):
+        for other in pages[k + 1:]:
+            assert not own & other  # two threads' batches never share a page
+    assert all(b.ctypes.data % 64 == 0 and not b.any() for b in blocks)
+    assert len({b.ctypes.data % PAGE_BYTES for b in blocks}) == len(blocks)

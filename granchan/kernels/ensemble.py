@@ -14,22 +14,28 @@ tests/test_simulate_many.py). What makes it vectorize (docs/kernels.md):
   fully unrolled and then not vectorized);
 - a contact open in some lanes is not skipped there: the law clamps its
   sqrt/division arguments and selects zeros, so every lane does the same
-  arithmetic (a contact open in every lane of a chunk is skipped, as the
+  arithmetic (a contact open in every lane of the batch is skipped, as the
   scalar kernel skips it).
 
 Each lane does exactly what the scalar :func:`granchan.kernels.rk4.integrate`
 does, in the same order, so its numbers are the scalar run's bit for bit
 (an open contact adds exact zeros; the sums start at +0.0 and so never meet
--0.0). Lanes are split into chunks ``bounds[k]:bounds[k + 1]``, each chunk's
-whole time loop on its own thread (:func:`integrate_chunk`). A chunk returns
-REBUILD when one of its running lanes has moved half a skin from its
-reference (where its own lists were last built; the caller then rebuilds
-the shared lists, the union of every lane's own lists), and the other chunks
-pause at their next step, so that all go on again together on their threads;
-a lane that goes unstable stops alone: its status and step are recorded and
-it is no longer sampled, checked or written, while the other lanes go on.
+-0.0). :func:`integrate` returns REBUILD when one of the running lanes has
+moved half a skin from its reference (where its own lists were last built;
+the caller then rebuilds the shared lists, the union of every lane's own
+lists); a lane that goes unstable stops alone: its status and step are
+recorded and it is no longer sampled, checked or written, while the other
+lanes go on.
+
+Threads: a batch runs on one thread. granchan.ensemble gives each thread a
+batch of its own (its members' own lists and fields), allocated with
+:func:`zeros` on pages no other batch touches. Two threads sharing one
+batch's (rows, B) blocks, each its own lanes of every row, ran no faster
+than one (docs/kernels.md): each row's lines of the one thread sit next to
+the other's, in the same pages.
 """
 
+import itertools
 import sys
 from collections import namedtuple
 
@@ -37,7 +43,7 @@ import numpy as np
 from granchan.kernels import _jit, dem, lane_law, lanes, law
 from granchan.kernels._jit import jit
 
-RUNNING = lanes.RUNNING  # a lane's status while it runs, and a chunk's
+RUNNING = lanes.RUNNING  # a lane's status while it runs
 
 # The integrated state of B lanes: x, y, vx, vy, angle, omega (N, B);
 # pair_slip (P, B); wall_slip (Q, B); ledger (4, B) (D_n, D_t, D_c, W_K)
@@ -61,21 +67,29 @@ Lanes = namedtuple("Lanes", ["status", "stopped", "deepest"])
 
 
 LINE_LANES = 8  # lanes (float64) per 64-byte cache line
+PAGE_BYTES = 4096  # (the hardware prefetchers stay within a page)
 
 
-def zeros(shape):
-    """np.zeros whose data starts on a cache line: with chunk bounds at multiples of
-    LINE_LANES and a width that is one too, two threads' chunks share no cache line
-    (each row of a (rows, B) block would otherwise share one at the boundary)."""
-    count = int(np.prod(shape))
-    buffer = np.zeros(count + LINE_LANES)
-    start = (-buffer.ctypes.data % 64) // 8
-    return buffer[start:start + count].reshape(shape)
+def zeros(shape, dtype=np.float64):
+    """np.zeros on pages of its own: no other array shares a page with it (untouched
+    pages of the padding cost no memory), so two threads' batches share no page and
+    neither cache lines nor the prefetchers' streams pass from one thread's data to
+    the other's. Within its first page the data start at one of 64 cache-line offsets
+    in turn: blocks that all started on a page boundary would share cache sets, row
+    for row (measured: 1.27 -> 1.75-2.18 s for a 64-run batch on one thread)."""
+    size = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    shift = 64 * (next(_colours) % 64)
+    buffer = np.zeros(size + shift + 2 * PAGE_BYTES, np.uint8)
+    start = -buffer.ctypes.data % PAGE_BYTES + shift
+    return buffer[start:start + size].view(dtype).reshape(shape)
+
+
+_colours = itertools.count()
 
 
 def chunk_bounds(width, chunks):
-    """Lane bounds of ``chunks`` near-equal chunks, at multiples of LINE_LANES where
-    every chunk keeps at least one line."""
+    """Bounds of ``chunks`` near-equal parts of ``width`` lanes, at multiples of LINE_LANES
+    where every part keeps at least one line (whole vectors: no remainder loops)."""
     if width >= chunks * LINE_LANES:
         lines = -(-width // LINE_LANES)
         bounds = [min(width, LINE_LANES * (k * lines // chunks)) for k in range(chunks + 1)]
@@ -157,46 +171,29 @@ def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, topology, options, truncat
         dledger[3, b] = rate_wk[b]
 
 
-@jit(inline="always")
-def _rebuild_asked(chunk_status):
-    """Has a chunk stopped for a rebuild? The others then pause at their next step
-    (their lanes not due, their lists unchanged: the same numbers), so that all
-    chunks go on together on their threads after it, not the one that asked alone."""
-    for k in range(chunk_status.shape[0]):
-        if chunk_status[k] == dem.REBUILD:
-            return True
-    return False
-
-
 @jit
-def integrate_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, pair_rows,
-                    wall_rows, topology, options, schedule, reference_x, reference_y, outputs,
-                    lane_state, probe):
-    """rk4.integrate for chunk k (lanes lo:hi) from ``step``; returns the step reached and
-    sets chunk_status[k] (DONE, or REBUILD: to run again after a rebuild).
+def integrate(step, state, k_stage, acc, stage, pair_rows, wall_rows, topology, options,
+              schedule, reference_x, reference_y, outputs, lane_state, probe):
+    """rk4.integrate for every lane of a batch from ``step``; returns (DONE or REBUILD, the
+    step reached). REBUILD: a running lane has moved half a skin since its reference;
+    rebuild the lists and call again from the step returned.
 
     state, k_stage, acc, stage: :data:`Fields` (the last three scratch);
     pair_rows, wall_rows: :data:`LawRows`; topology: :data:`Topology`;
-    options: dem.LawOptions; schedule: dem.Schedule (its step_end for all
-    chunks); reference_x, reference_y (N, B): positions when the lists were
-    built; outputs: :data:`LaneOutputs`; lane_state: :data:`Lanes`; probe:
-    scratch (:func:`new_probe`). The chunks of a batch run at once, each in
-    its own thread (granchan.ensemble; this kernel releases the GIL): a chunk
-    that stops to rebuild sets REBUILD, and every other chunk then pauses at
-    its next step (REBUILD too, with no lane due). One thread ran this faster
-    than the ``prange`` kernel it replaced (docs/kernels.md); two threads in
-    one process still scale poorly there, for a reason not found.
+    options: dem.LawOptions; schedule: dem.Schedule; reference_x, reference_y
+    (N, B): positions when the lists were built; outputs: :data:`LaneOutputs`;
+    lane_state: :data:`Lanes`; probe: scratch (:func:`new_probe`). Releases
+    the GIL, so batches run on threads at once (granchan.ensemble).
     """
+    lo = 0
+    hi = state[0].shape[1]
     while True:
         at_end = step >= schedule.step_end
         if at_end and step < schedule.total_steps:
-            chunk_status[k] = dem.DONE
-            return step
-        moved = 0.0 if at_end else lanes.moved_sq(lo, hi, state, reference_x, reference_y,
-                                                  lane_state.status)
-        if moved > schedule.half_skin_sq or (not at_end and _rebuild_asked(chunk_status)):
-            chunk_status[k] = dem.REBUILD
-            return step
+            return dem.DONE, step
+        if not at_end and lanes.moved_sq(lo, hi, state, reference_x, reference_y,
+                                         lane_state.status) > schedule.half_skin_sq:
+            return dem.REBUILD, step
         for stage_index in range(4):
             # stage 0's derivative goes straight into the RK4 sum acc
             source = state if stage_index == 0 else stage
@@ -211,8 +208,7 @@ def integrate_chunk(k, chunk_status, lo, hi, step, state, k_stage, acc, stage, p
                 running = lanes.record(lo, hi, step, state, topology, schedule, probe,
                                        outputs, lane_state)
                 if running == 0 or at_end:
-                    chunk_status[k] = dem.DONE
-                    return step
+                    return dem.DONE, step
             lanes.combine(lo, hi, stage_index, state, k_stage, acc, stage, schedule.dt)
         step += 1
 
