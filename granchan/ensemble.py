@@ -32,15 +32,12 @@ import numpy as np
 from granchan.kernels import dem, ensemble
 from granchan.kernels.neighbors import build_pairs, build_wall_contacts, carry_over
 from granchan.model.config import Config
-from granchan.model.contact import FRICTION, pair_coefficients, wall_coefficients
+from granchan.model.contact import HERTZ_COLUMNS, pair_coefficients, wall_coefficients
 from granchan.model.geometry import Packing, build_packing
 from granchan.model.precompress import precompress
 from granchan.io.runfile import Run
 from granchan.simulate import (LEDGER_TOLERANCE, OVERLAP_LIMIT, _Contacts, ensemble_supported,
                                law_options, run_result, simulate)
-
-
-HERTZ_COLUMNS = FRICTION + 1  # [A, K_coef, cn_coef, ct_coef, mu] of a coefficient row
 
 
 def simulate_many(configs: Sequence[Config], threads: int = 1) -> list[Run]:

@@ -152,7 +152,7 @@ class TimeLoop:
 
     def _rebuild(self) -> None:
         n, contacts = self.run["n"], self.contacts
-        at = dem.layout(n, len(contacts.pair_i), len(contacts.wall_of))
+        at = dem.layout(n, len(contacts.pair_i), len(contacts.wall_of), contacts.plastic)
         ledger = self.state[at.ledger:at.total].copy()
         contacts.rebuild(self.state[at.position:at.velocity].reshape(n, 2).copy(),
                          self.state[at.pair_slip:at.wall_slip],
@@ -175,6 +175,14 @@ class TimeLoop:
         counters = {"step": self.step, "rebuilds": self.rebuilds, "worst": self.worst,
                     "samples": self.samples, "states": self.states}
         return arrays, counters
+
+    def fits(self, arrays: dict[str, np.ndarray]) -> bool:
+        """Whether the state that :meth:`saved` returned has this loop's layout (a
+        checkpoint written before a layout change, e.g. one with a Hertz run's contact
+        histories, does not)."""
+        at = dem.layout(self.run["n"], len(arrays["contacts/pair_i"]),
+                        len(arrays["contacts/wall_of"]), self.contacts.plastic)
+        return np.shape(arrays["state"]) == (at.total,)
 
     def restore(self, arrays: dict[str, np.ndarray], counters: dict) -> None:
         """Continue from what :meth:`saved` returned."""

@@ -71,7 +71,10 @@ class _Contacts:
         self.wall_options = dict(friction=contact.wall_friction,
                                  wall_stiffness=contact.wall_tangential_stiffness,
                                  wall_damping=contact.wall_tangential_damping)
-        if contact.normal == "thornton":  # else the rows get d_y = inf: Hertz
+        # Thornton: rows with its columns, and each contact's history in the state;
+        # Hertz: rows of HERTZ_COLUMNS and no histories (granchan.kernels.dem.layout)
+        self.plastic = contact.normal == "thornton"
+        if self.plastic:
             self.pair_options["yield_pressure"] = packing.yield_pressure
             self.wall_options.update(yield_pressure=packing.yield_pressure,
                                      wall_yield_pressure=packing.wall_yield_pressure)
@@ -93,13 +96,14 @@ class _Contacts:
             keep = ~((wall_particle == 0) & p.wall_passes_striker[wall_of])
             wall_of, wall_particle = wall_of[keep], wall_particle[keep]
         self.pair_slip = carry_over(self.pair_i, self.pair_j, pair_slip, pair_i, pair_j, n)
-        self.pair_history = carry_over(self.pair_i, self.pair_j, pair_history, pair_i, pair_j,
-                                       n)
         n_walls = max(len(p.wall_point), 1)
         self.wall_slip = carry_over(self.wall_particle, self.wall_of, wall_slip,
                                     wall_particle, wall_of, n_walls)
-        self.wall_history = carry_over(self.wall_particle, self.wall_of, wall_history,
-                                       wall_particle, wall_of, n_walls)
+        if self.plastic:  # (a Hertz run keeps none: empty)
+            self.pair_history = carry_over(self.pair_i, self.pair_j, pair_history, pair_i,
+                                           pair_j, n)
+            self.wall_history = carry_over(self.wall_particle, self.wall_of, wall_history,
+                                           wall_particle, wall_of, n_walls)
         self._adopt(pair_i, pair_j, wall_of, wall_particle, position.copy())
 
     def _adopt(self, pair_i, pair_j, wall_of, wall_particle, reference):

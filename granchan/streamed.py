@@ -99,6 +99,10 @@ def run_to_file(config, path: str | Path, *, resume: bool = False,
     r = loop.run
     if resume:
         arrays, counters = load_checkpoint(path, config)
+        if not loop.fits(arrays):
+            raise InputError(f"{checkpoint_path(path)}: the checkpoint's state vector is "
+                             "not this granchan's state layout (written before a layout "
+                             "change); run without --resume to start again")
         try:
             f = h5py.File(partial, "r+")
         except OSError:

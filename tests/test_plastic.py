@@ -202,7 +202,8 @@ def test_yield_pressure_inherits_and_combines():
     assert table["soft"].yield_pressure == 1e9
     assert table["same"].yield_pressure == P_Y  # from [material]
     assert table["brass"].yield_pressure == math.inf  # a built-in does not yield
-    from granchan.model.contact import PLASTIC_SLOPE, YIELD_OVERLAP, pair_coefficients
+    from granchan.model.contact import HERTZ_COLUMNS, N_COEFFICIENTS, PLASTIC_SLOPE, \
+        YIELD_OVERLAP, pair_coefficients
     yield_pressure = np.array([P_Y, 1e9])
     rows = pair_coefficients(np.full(2, R), np.full(2, M), np.full(2, E), np.full(2, NU),
                              np.array([0]), np.array([1]), tangential=False, friction=0.0,
@@ -214,7 +215,9 @@ def test_yield_pressure_inherits_and_combines():
     hertz = pair_coefficients(np.full(2, R), np.full(2, M), np.full(2, E), np.full(2, NU),
                               np.array([0]), np.array([1]), tangential=False, friction=0.0,
                               axial_damping=0.0, rotational_damping=0.0, damping_mass="bead")
-    assert hertz[0, YIELD_OVERLAP] == math.inf
+    # a Hertz run's rows stop at mu: no Thornton columns (and no histories in the state)
+    assert hertz.shape == (1, HERTZ_COLUMNS) and rows.shape == (1, N_COEFFICIENTS)
+    assert np.array_equal(hertz, rows[:, :HERTZ_COLUMNS])
 
 
 def test_walls_yield_at_their_own_pressure_and_rigid_walls_never():

@@ -112,6 +112,26 @@ def test_resume_refuses_another_config_or_no_checkpoint(tmp_path):
     assert not path.exists()
 
 
+def test_resume_refuses_a_checkpoint_of_another_state_layout(tmp_path):
+    # e.g. one written when Hertz runs still kept a history per contact in the state
+    config = load_config(text=WIDE)
+    path = tmp_path / "run.h5"
+    with pytest.raises(Interrupted):
+        run_to_file(config, path, stop=lambda loop: loop.step >= 100)
+    source = checkpoint_path(path)
+    with np.load(source) as data:
+        stored = {k: data[k] for k in data.files}
+    pairs = len(stored["array/contacts/pair_i"])
+    stored["array/state"] = np.concatenate([stored["array/state"], np.zeros(pairs)])
+    with open(source, "wb") as handle:
+        np.savez(handle, **stored)
+    before = partial_path(path).read_bytes()
+    with pytest.raises(InputError, match="state layout"):
+        run_to_file(config, path, resume=True)
+    assert partial_path(path).read_bytes() == before  # refused before touching it
+    assert not path.exists()
+
+
 def test_checkpoints_are_written_on_the_wall_clock(tmp_path, monkeypatch):
     import granchan.loop as loop_module
 

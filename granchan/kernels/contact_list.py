@@ -7,6 +7,8 @@ step-start Coulomb truncation the time loop applies, so for RK4 the forces are t
 step, bit for bit; ``y`` is not changed.
 """
 
+import math
+
 import numpy as np
 
 from granchan.kernels import dem
@@ -19,15 +21,16 @@ def contact_list(y, n, n_wall, pair_i, pair_j, pair_coef, radius, coulomb_total,
     """Touching pairs of the candidate list (pair_i, pair_j) at the state ``y``.
 
     y: the integrated state vector (layout of :func:`granchan.kernels.dem.layout`,
-    with the pair slips and histories of this candidate list and n_wall wall
-    contacts); pair_coef (P, 9) its rows.
+    with the pair slips (and, for a plastic run, histories) of this candidate list
+    and n_wall wall contacts); pair_coef (P, 9) or (P, dem.HERTZ_COLUMNS) its rows.
     Returns (index (C,) int64 into the candidate list, normal force (C,) [N]
     (>= 0, pushes the beads apart), tangential force (C,) [N] (along
     t = (-n_y, n_x), n from i to j; the force on i is -f_n n - f_t t),
     overlap (C,) [m]).
     """
     n_pairs = pair_i.shape[0]
-    at = dem.layout(n, n_pairs, n_wall)
+    plastic = pair_coef.shape[1] > dem.HERTZ_COLUMNS  # Thornton's columns, and histories
+    at = dem.layout(n, n_pairs, n_wall, plastic)
     index = np.empty(n_pairs, np.int64)
     normal = np.empty(n_pairs)
     tangential = np.empty(n_pairs)
@@ -46,9 +49,11 @@ def contact_list(y, n, n_wall, pair_i, pair_j, pair_coef, radius, coulomb_total,
             overlap, nx, ny, y[at.velocity + 2 * i] - y[at.velocity + 2 * j],
             y[at.velocity + 2 * i + 1] - y[at.velocity + 2 * j + 1],
             arm_i * y[at.omega + i] + arm_j * y[at.omega + j], y[at.pair_slip + c],
-            y[at.pair_history + c], pair_coef[c, 0], pair_coef[c, 1], pair_coef[c, 2],
-            pair_coef[c, 3], pair_coef[c, 4], pair_coef[c, 5], pair_coef[c, 6],
-            pair_coef[c, 7], pair_coef[c, 8], coulomb_total, True, False)
+            y[at.pair_history + c] if plastic else 0.0, pair_coef[c, 0], pair_coef[c, 1],
+            pair_coef[c, 2], pair_coef[c, 3], pair_coef[c, 4],
+            pair_coef[c, 5] if plastic else math.inf, pair_coef[c, 6] if plastic else 0.0,
+            pair_coef[c, 7] if plastic else 0.0, pair_coef[c, 8] if plastic else 0.0,
+            coulomb_total, True, False)
         index[count] = c
         normal[count] = result[0]
         tangential[count] = result[1]

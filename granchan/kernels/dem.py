@@ -8,7 +8,9 @@ The integrated state is one flat float64 vector ``state`` (see :func:`layout`):
 
 with positions and velocities as (x, y) per particle (z is the spin axis),
 each contact's Thornton history (its largest overlap so far [m]; rate 0, set
-at step start with the slip truncation: docs/plasticity.md) and the ledger's
+at step start with the slip truncation: docs/plasticity.md; only in a plastic
+run, whose coefficient rows have Thornton's columns: a Hertz run's history
+blocks are empty and its rows have HERTZ_COLUMNS columns) and the ledger's
 integrated terms D_n, D_t, D_c, W_K, W_p [J] (normal damping, tangential
 damping and Coulomb sliding losses, stiffness-change work, plastic work).
 Integrating the ledger with the same integrator as the motion makes each
@@ -51,11 +53,17 @@ N_ENERGY = len(ENERGY_TERMS)
 FRICTION_LOSS = 2  # index of D_c within the ledger block
 N_LEDGER = 5  # D_n, D_t, D_c, W_K, W_p: the integrated ledger terms
 
+# A Hertz run's coefficient rows: [A, K_coef, cn_coef, ct_coef, mu]
+# (granchan.model.contact's first columns); a plastic run's have Thornton's
+# four more (d_y, F_y, k_p, c_r), and its state carries each contact's history.
+HERTZ_COLUMNS = 5
+
 # Where each block starts in the state vector, and its total length.
 Layout = namedtuple("Layout", ["position", "velocity", "angle", "omega", "pair_slip",
                                "wall_slip", "pair_history", "wall_history", "ledger", "total"])
-# pair_i, pair_j (P,) int64; pair_coef (P, 9); wall_of, wall_particle (Q,) int64;
-# wall_coef (Q, 9) (rows of granchan.model.contact)
+# pair_i, pair_j (P,) int64; pair_coef (P, 9) or (P, HERTZ_COLUMNS); wall_of,
+# wall_particle (Q,) int64; wall_coef (Q, 9) or (Q, HERTZ_COLUMNS) (rows of
+# granchan.model.contact; 9 columns: a plastic run, see layout)
 ContactList = namedtuple("ContactList", ["pair_i", "pair_j", "pair_coef", "wall_of",
                                          "wall_particle", "wall_coef"])
 # radius, mass, inertia (N,); wall_point, wall_normal (W, 2), the normal pointing inwards
@@ -82,13 +90,15 @@ Outputs = namedtuple("Outputs", ["sensor_force", "energy", "position", "velocity
 
 
 @jit
-def layout(n, n_pairs, n_wall):
-    """Offsets of the state's blocks (a :data:`Layout`) for N particles, P pairs, Q walls."""
+def layout(n, n_pairs, n_wall, plastic):
+    """Offsets of the state's blocks (a :data:`Layout`) for N particles, P pairs, Q walls;
+    the history blocks are empty unless ``plastic`` (the rows have Thornton's columns:
+    ``pair_coef.shape[1] > HERTZ_COLUMNS``)."""
     pair_slip = 6 * n
     wall_slip = pair_slip + n_pairs
     pair_history = wall_slip + n_wall
-    wall_history = pair_history + n_pairs
-    ledger = wall_history + n_wall
+    wall_history = pair_history + (n_pairs if plastic else 0)
+    ledger = wall_history + (n_wall if plastic else 0)
     return Layout(0, 2 * n, 4 * n, 5 * n, pair_slip, wall_slip, pair_history, wall_history,
                   ledger, ledger + N_LEDGER)
 
@@ -118,7 +128,8 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     sensor_slot, x0, _ = sensing
     front, back, energy, worst = probe
     n = radius.shape[0]
-    at = layout(n, pair_i.shape[0], wall_of.shape[0])
+    plastic = pair_coef.shape[1] > HERTZ_COLUMNS  # Thornton's columns, and histories
+    at = layout(n, pair_i.shape[0], wall_of.shape[0], plastic)
     pos, vel, om, led = at.position, at.velocity, at.omega, at.ledger
     for k in range(2 * n):
         deriv[pos + k] = state[vel + k]
@@ -144,28 +155,32 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         j = pair_j[c]
         slot = at.pair_slip + c
         held = at.pair_history + c
-        deriv[held] = 0.0
+        if plastic:
+            deriv[held] = 0.0
         dx = state[pos + 2 * j] - state[pos + 2 * i]
         dy = state[pos + 2 * j + 1] - state[pos + 2 * i + 1]
         reach = radius[i] + radius[j]
         if dx * dx + dy * dy >= reach * reach:
             if truncate and state[slot] != 0.0:
                 state[slot] = 0.0
-            if truncate and state[held] != 0.0:
+            if plastic and truncate and state[held] != 0.0:
                 state[held] = 0.0
             deriv[slot] = 0.0
             continue
+        # (a Hertz run's rows end at mu: d_y = inf, and no history)
         _, overlap, fx, fy, torque_i, torque_j, slip, slip_rate, booked, r_dn, r_dt, r_dc, \
             r_wk, pe, es, history, r_pl = law.pair_law(
                 dx, dy, state[vel + 2 * i] - state[vel + 2 * j],
                 state[vel + 2 * i + 1] - state[vel + 2 * j + 1], state[om + i], state[om + j],
-                state[slot], state[held], radius[i], radius[j], pair_coef[c, 0],
-                pair_coef[c, 1], pair_coef[c, 2], pair_coef[c, 3], pair_coef[c, 4],
-                pair_coef[c, 5], pair_coef[c, 6], pair_coef[c, 7], pair_coef[c, 8],
-                coulomb_total, exact_arm, truncate, False)
+                state[slot], state[held] if plastic else 0.0, radius[i], radius[j],
+                pair_coef[c, 0], pair_coef[c, 1], pair_coef[c, 2], pair_coef[c, 3],
+                pair_coef[c, 4], pair_coef[c, 5] if plastic else math.inf,
+                pair_coef[c, 6] if plastic else 0.0, pair_coef[c, 7] if plastic else 0.0,
+                pair_coef[c, 8] if plastic else 0.0, coulomb_total, exact_arm, truncate, False)
         if truncate:
             state[slot] = slip
-            state[held] = history
+            if plastic:
+                state[held] = history
             if booked != 0.0:
                 state[led + FRICTION_LOSS] += booked
         deriv[slot] = slip_rate
@@ -193,7 +208,8 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         w = wall_of[q]
         slot = at.wall_slip + q
         held = at.wall_history + q
-        deriv[held] = 0.0
+        if plastic:
+            deriv[held] = 0.0
         x = state[pos + 2 * i]
         y = state[pos + 2 * i + 1]
         dist = (x - wall_point[w, 0]) * wall_normal[w, 0] + (y - wall_point[w, 1]) \
@@ -201,20 +217,23 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         if radius[i] - dist <= 0.0:
             if truncate and state[slot] != 0.0:
                 state[slot] = 0.0
-            if truncate and state[held] != 0.0:
+            if plastic and truncate and state[held] != 0.0:
                 state[held] = 0.0
             deriv[slot] = 0.0
             continue
         _, overlap, fx, fy, torque_i, _, slip, slip_rate, booked, r_dn, r_dt, r_dc, r_wk, \
             pe, es, history, r_pl = law.wall_law(
                 x, y, state[vel + 2 * i], state[vel + 2 * i + 1], state[om + i], state[slot],
-                state[held], radius[i], wall_point[w, 0], wall_point[w, 1], wall_normal[w, 0],
-                wall_normal[w, 1], wall_coef[q, 0], wall_coef[q, 1], wall_coef[q, 2],
-                wall_coef[q, 3], wall_coef[q, 4], wall_coef[q, 5], wall_coef[q, 6],
-                wall_coef[q, 7], wall_coef[q, 8], coulomb_total, exact_arm, truncate, False)
+                state[held] if plastic else 0.0, radius[i], wall_point[w, 0],
+                wall_point[w, 1], wall_normal[w, 0], wall_normal[w, 1], wall_coef[q, 0],
+                wall_coef[q, 1], wall_coef[q, 2], wall_coef[q, 3], wall_coef[q, 4],
+                wall_coef[q, 5] if plastic else math.inf, wall_coef[q, 6] if plastic else 0.0,
+                wall_coef[q, 7] if plastic else 0.0, wall_coef[q, 8] if plastic else 0.0,
+                coulomb_total, exact_arm, truncate, False)
         if truncate:
             state[slot] = slip
-            state[held] = history
+            if plastic:
+                state[held] = history
             if booked != 0.0:
                 state[led + FRICTION_LOSS] += booked
         deriv[slot] = slip_rate

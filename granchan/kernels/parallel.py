@@ -31,6 +31,7 @@ The time loops (:mod:`granchan.kernels.rk4`, :mod:`granchan.kernels.verlet`)
 call :func:`evaluate` when their ``threaded`` flag is set.
 """
 
+import math
 from collections import namedtuple
 
 import numpy as np
@@ -148,7 +149,8 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     n = radius.shape[0]
     n_pairs = pair_i.shape[0]
     n_wall = wall_of.shape[0]
-    at = dem.layout(n, n_pairs, n_wall)
+    plastic = pair_coef.shape[1] > dem.HERTZ_COLUMNS  # Thornton's columns, and histories
+    at = dem.layout(n, n_pairs, n_wall, plastic)
     pos, vel, om, pair_slip, wall_slip = at.position, at.velocity, at.omega, at.pair_slip, \
         at.wall_slip
     pair_history, wall_history = at.pair_history, at.wall_history
@@ -169,21 +171,25 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
                 state[pos + 2 * j + 1] - state[pos + 2 * i + 1],
                 state[vel + 2 * i] - state[vel + 2 * j],
                 state[vel + 2 * i + 1] - state[vel + 2 * j + 1], state[om + i], state[om + j],
-                state[pair_slip + c], state[pair_history + c], radius[i], radius[j],
-                pair_coef[c, 0], pair_coef[c, 1], pair_coef[c, 2], pair_coef[c, 3],
-                pair_coef[c, 4], pair_coef[c, 5], pair_coef[c, 6], pair_coef[c, 7],
-                pair_coef[c, 8], coulomb_total, exact_arm, truncate, False)
-        deriv[pair_history + c] = 0.0
+                state[pair_slip + c], state[pair_history + c] if plastic else 0.0, radius[i],
+                radius[j], pair_coef[c, 0], pair_coef[c, 1], pair_coef[c, 2], pair_coef[c, 3],
+                pair_coef[c, 4], pair_coef[c, 5] if plastic else math.inf,
+                pair_coef[c, 6] if plastic else 0.0, pair_coef[c, 7] if plastic else 0.0,
+                pair_coef[c, 8] if plastic else 0.0, coulomb_total, exact_arm, truncate, False)
+        if plastic:
+            deriv[pair_history + c] = 0.0
         if not touch:
             if truncate:
                 state[pair_slip + c] = 0.0
-                state[pair_history + c] = 0.0
+                if plastic:
+                    state[pair_history + c] = 0.0
             deriv[pair_slip + c] = 0.0
             active[c] = 0
             continue
         active[c] = 1
         state[pair_slip + c] = slip
-        state[pair_history + c] = history
+        if plastic:
+            state[pair_history + c] = history
         deriv[pair_slip + c] = slip_rate
         _store(force, flat, c, slip, slip_rate, booked, fx, fy, torque_i, torque_j, r_dn,
                r_dt, r_dc, r_wk, pe, es, r_pl)
@@ -197,22 +203,26 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
             r_wk, pe, es, history, r_pl = law.wall_law(
                 state[pos + 2 * i], state[pos + 2 * i + 1], state[vel + 2 * i],
                 state[vel + 2 * i + 1], state[om + i], state[wall_slip + q],
-                state[wall_history + q], radius[i], wall_point[w, 0], wall_point[w, 1],
-                wall_normal[w, 0], wall_normal[w, 1], wall_coef[q, 0], wall_coef[q, 1],
-                wall_coef[q, 2], wall_coef[q, 3], wall_coef[q, 4], wall_coef[q, 5],
-                wall_coef[q, 6], wall_coef[q, 7], wall_coef[q, 8], coulomb_total, exact_arm,
-                truncate, False)
-        deriv[wall_history + q] = 0.0
+                state[wall_history + q] if plastic else 0.0, radius[i], wall_point[w, 0],
+                wall_point[w, 1], wall_normal[w, 0], wall_normal[w, 1], wall_coef[q, 0],
+                wall_coef[q, 1], wall_coef[q, 2], wall_coef[q, 3], wall_coef[q, 4],
+                wall_coef[q, 5] if plastic else math.inf, wall_coef[q, 6] if plastic else 0.0,
+                wall_coef[q, 7] if plastic else 0.0, wall_coef[q, 8] if plastic else 0.0,
+                coulomb_total, exact_arm, truncate, False)
+        if plastic:
+            deriv[wall_history + q] = 0.0
         if not touch:
             if truncate:
                 state[wall_slip + q] = 0.0
-                state[wall_history + q] = 0.0
+                if plastic:
+                    state[wall_history + q] = 0.0
             deriv[wall_slip + q] = 0.0
             active[c] = 0
             continue
         active[c] = 1
         state[wall_slip + q] = slip
-        state[wall_history + q] = history
+        if plastic:
+            state[wall_history + q] = history
         deriv[wall_slip + q] = slip_rate
         _store(force, flat, c, slip, slip_rate, booked, fx, fy, torque_i, 0.0, r_dn, r_dt,
                r_dc, r_wk, pe, es, r_pl)

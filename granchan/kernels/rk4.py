@@ -60,7 +60,8 @@ def integrate(state, step, contacts, bodies, options, sensing, schedule, referen
     # that take arrays makes Numba count references on every call, measured
     # at 15-25% of a small run's step; see kernels/rk4.py.)
     n = bodies.radius.shape[0]
-    at = dem.layout(n, contacts.pair_i.shape[0], contacts.wall_of.shape[0])
+    at = dem.layout(n, contacts.pair_i.shape[0], contacts.wall_of.shape[0],
+                    contacts.pair_coef.shape[1] > dem.HERTZ_COLUMNS)
     n_sensors = outputs.sensor_force.shape[1]
     # no copy of the step's start: state is y_n until the last update (stages 2-4
     # evaluate ``stage``; only stage 1's truncation writes state, before any use)

@@ -327,7 +327,8 @@ def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, 
     """
     n = bodies.radius.shape[0]
     n_contacts = contacts.pair_i.shape[0] + contacts.wall_of.shape[0]
-    at = dem.layout(n, contacts.pair_i.shape[0], contacts.wall_of.shape[0])
+    at = dem.layout(n, contacts.pair_i.shape[0], contacts.wall_of.shape[0],
+                    contacts.pair_coef.shape[1] > dem.HERTZ_COLUMNS)
     n_sensors = outputs.sensor_force.shape[1]
     deriv = np.zeros(at.total)
     half_velocity = np.zeros(3 * n)

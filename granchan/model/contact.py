@@ -27,7 +27,9 @@ A rigid wall has 1/E = 0 and 1/G = 0: only the bead's compliance counts.
   d_y = inf and the law is Hertz's.
 
 Coefficients are returned as rows ``[A, K_coef, cn_coef, ct_coef, mu, d_y, F_y,
-k_p, c_r]`` with ``K = K_coef sqrt(d_n)``, ``c_n = cn_coef d_e^0.25``
+k_p, c_r]`` for contact.normal = "thornton", and as their first HERTZ_COLUMNS
+``[A, K_coef, cn_coef, ct_coef, mu]`` for Hertz (the kernels then keep no
+per-contact history: granchan.kernels.dem.layout), with ``K = K_coef sqrt(d_n)``, ``c_n = cn_coef d_e^0.25``
 (d_e the elastic overlap, d_n for Hertz), ``c_t = ct_coef d_n^0.25``.
 """
 
@@ -46,6 +48,7 @@ from granchan.model.plastic import plastic_columns
 HERTZ, MINDLIN, NORMAL_DAMPING, TANGENTIAL_DAMPING, FRICTION = range(5)
 YIELD_OVERLAP, YIELD_FORCE, PLASTIC_SLOPE, RECOVERY = range(5, 9)  # Thornton's d_y, F_y, k_p, c_r
 N_COEFFICIENTS = 9
+HERTZ_COLUMNS = FRICTION + 1  # a Hertz row (granchan.kernels.dem.HERTZ_COLUMNS)
 
 PAPER_WALL_FACTOR = 2.0 * math.sqrt(2.0)  # Eq 16 as printed / Mindlin's sphere-plane value
 
@@ -67,9 +70,8 @@ def hertz_coefficient(radius_eff, normal_compliance_sum):
 
 def _plastic(rows, e_comp, r_eff, yield_pressure):
     """Fill the Thornton columns of ``rows`` from 1/E* = e_comp and R* (d_y = inf where
-    p_y is inf, or everywhere when yield_pressure is None)."""
+    p_y is inf; a Hertz run's rows, yield_pressure None, have no such columns)."""
     if yield_pressure is None:
-        rows[:, YIELD_OVERLAP] = np.inf
         return
     e_star = 1.0 / e_comp
     (rows[:, YIELD_OVERLAP], rows[:, YIELD_FORCE], rows[:, PLASTIC_SLOPE],
@@ -84,7 +86,7 @@ def pair_coefficients(radius, mass, youngs_modulus, poisson_ratio, i, j, *, tang
     radius, mass, youngs_modulus, poisson_ratio: (N,) per particle [m, kg, Pa, -].
     i, j: (P,) integer particle indices. yield_pressure: (N,) [Pa] (inf: does
     not yield) for contact.normal = "thornton", None for Hertz.
-    Returns (P, N_COEFFICIENTS) float64.
+    Returns (P, N_COEFFICIENTS) float64, (P, HERTZ_COLUMNS) for Hertz.
     """
     ri, rj = radius[i], radius[j]
     mi, mj = mass[i], mass[j]
@@ -96,7 +98,7 @@ def pair_coefficients(radius, mass, youngs_modulus, poisson_ratio, i, j, *, tang
     hertz = 4.0 / 3.0 * np.sqrt(r_eff) / e_comp
     reduced = mi * mj / (mi + mj)
     m_damp = 2.0 * reduced if damping_mass == "bead" else reduced
-    rows = np.zeros((len(i), N_COEFFICIENTS))
+    rows = np.zeros((len(i), HERTZ_COLUMNS if yield_pressure is None else N_COEFFICIENTS))
     rows[:, HERTZ] = hertz
     rows[:, NORMAL_DAMPING] = axial_damping * np.sqrt(m_damp * hertz)
     if tangential:
@@ -118,7 +120,7 @@ def wall_coefficients(radius, mass, youngs_modulus, poisson_ratio, wall_normal_c
     wall_stiffness: "paper" (Eq 16 as printed) or "mindlin".
     wall_damping: False drops the walls' tangential dashpot.
     yield_pressure (N,), wall_yield_pressure (W,) [Pa] (inf for a rigid wall):
-    for contact.normal = "thornton", None for Hertz.
+    for contact.normal = "thornton", None for Hertz (rows as pair_coefficients').
     """
     r = radius[particle]
     e_comp = normal_compliance(youngs_modulus[particle], poisson_ratio[particle]) \
@@ -127,7 +129,8 @@ def wall_coefficients(radius, mass, youngs_modulus, poisson_ratio, wall_normal_c
         + wall_shear_compliance[wall]
     hertz = 4.0 / 3.0 * np.sqrt(r) / e_comp
     m_damp = mass[particle]
-    rows = np.zeros((len(particle), N_COEFFICIENTS))
+    rows = np.zeros((len(particle), HERTZ_COLUMNS if yield_pressure is None
+                     else N_COEFFICIENTS))
     rows[:, HERTZ] = hertz
     rows[:, NORMAL_DAMPING] = axial_damping * np.sqrt(m_damp * hertz)
     if tangential:
