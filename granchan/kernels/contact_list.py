@@ -8,10 +8,11 @@ step, bit for bit; ``y`` is not changed.
 """
 
 import math
+import sys
 
 import numpy as np
 
-from granchan.kernels import dem
+from granchan.kernels import _jit, dem, law, plastic
 from granchan.kernels.law import contact_law, pair_geometry
 from granchan.kernels._jit import jit
 
@@ -60,3 +61,7 @@ def contact_list(y, n, n_wall, pair_i, pair_j, pair_coef, radius, coulomb_total,
         overlaps[count] = overlap
         count += 1
     return index[:count], normal[:count], tangential[:count], overlaps[:count]
+
+
+# this kernel compiles in the law: its cache must follow its files
+_jit.stamp_with_sources(globals(), dem, law, plastic, _jit, sys.modules[__name__])

@@ -35,11 +35,12 @@ at the start of the next step (its spring energy is 0 there, since K(0) = 0).
 """
 
 import math
+import sys
 from collections import namedtuple
 
 import numpy as np
 
-from granchan.kernels import law
+from granchan.kernels import _jit, law, plastic
 from granchan.kernels._jit import jit
 
 # Status codes returned by the time loops.
@@ -363,3 +364,7 @@ def max_displacement_sq(position, reference):
         if d2 > worst:
             worst = d2
     return worst
+
+
+# evaluate compiles in the law: its cache must follow the law's files
+_jit.stamp_with_sources(globals(), law, plastic, _jit, sys.modules[__name__])

@@ -40,7 +40,7 @@ import sys
 from collections import namedtuple
 
 import numpy as np
-from granchan.kernels import _jit, dem, lane_law, lanes, law
+from granchan.kernels import _jit, dem, lane_law, lanes, law, plastic
 from granchan.kernels._jit import jit
 
 RUNNING = lanes.RUNNING  # a lane's status while it runs
@@ -214,4 +214,5 @@ def integrate(step, state, k_stage, acc, stage, pair_rows, wall_rows, topology, 
 
 
 # this kernel compiles in dem's, lanes' and law's: its cache must follow those files
-_jit.stamp_with_sources(globals(), dem, lane_law, lanes, law, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), dem, lane_law, lanes, law, plastic, _jit,
+                        sys.modules[__name__])

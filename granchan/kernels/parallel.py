@@ -32,12 +32,13 @@ call :func:`evaluate` when their ``threaded`` flag is set.
 """
 
 import math
+import sys
 from collections import namedtuple
 
 import numpy as np
 from numba import prange
 
-from granchan.kernels import dem, law
+from granchan.kernels import _jit, dem, law, plastic
 from granchan.kernels._jit import jit
 
 # Columns of a contact's force row and ledger row.
@@ -338,3 +339,7 @@ def _sample_sensors(pair_i, pair_j, sensing, front, back, incidence, force, acti
                     behind += force[c, FX]
         front[sensor_slot[p]] = ahead
         back[sensor_slot[p]] = behind
+
+
+# these kernels compile in the law: their cache must follow its files
+_jit.stamp_with_sources(globals(), dem, law, plastic, _jit, sys.modules[__name__])

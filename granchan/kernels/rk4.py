@@ -14,7 +14,7 @@ import sys
 import numpy as np
 from numba import prange
 
-from granchan.kernels import _jit, dem, law, parallel
+from granchan.kernels import _jit, dem, law, parallel, plastic
 from granchan.kernels._jit import jit
 
 
@@ -130,4 +130,4 @@ def integrate(state, step, contacts, bodies, options, sensing, schedule, referen
 
 
 # this loop compiles in dem's, law's and parallel's kernels: its cache must follow those files
-_jit.stamp_with_sources(globals(), dem, law, parallel, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), dem, law, plastic, parallel, _jit, sys.modules[__name__])

@@ -39,17 +39,7 @@ import sys
 import numpy as np
 from numba import prange
 
-from granchan.kernels import _jit, dem, parallel
-from granchan.kernels._jit import jit
-
-
-import math
-import sys
-
-import numpy as np
-from numba import prange
-
-from granchan.kernels import _jit, dem, law, parallel
+from granchan.kernels import _jit, dem, law, parallel, plastic
 from granchan.kernels._jit import jit
 
 
@@ -391,4 +381,4 @@ def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, 
 
 
 # these kernels compile in dem's, law's and parallel's: their caches must follow those files
-_jit.stamp_with_sources(globals(), dem, law, parallel, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), dem, law, plastic, parallel, _jit, sys.modules[__name__])
