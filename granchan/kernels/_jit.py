@@ -45,12 +45,18 @@ def stamp_with_sources(namespace: dict, *modules) -> None:
     e.g. ``dem.evaluate`` and ``law.contact_law`` inside the time loops.
     Folding a digest of those files into each kernel's cache stamp makes such
     a cache stale, so it is compiled afresh, never run old.
+
+    Only the kernels defined in that namespace's module are stamped (not those
+    it imported); each records the modules in ``_stamped_with``
+    (tests/test_jit.py checks that every kernel module names all it builds on).
     """
     digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in modules)).hexdigest()
     for value in namespace.values():
         cache_file = getattr(getattr(value, "_cache", None), "_cache_file", None)
-        if isinstance(value, CPUDispatcher) and hasattr(cache_file, "_source_stamp"):
+        if isinstance(value, CPUDispatcher) and hasattr(cache_file, "_source_stamp") and \
+                value.py_func.__module__ == namespace["__name__"]:
             cache_file._source_stamp = (cache_file._source_stamp, digest)
+            value._stamped_with = frozenset(m.__name__ for m in modules)
 
 
 class _NoAliasCompiler(numba.core.compiler.Compiler):

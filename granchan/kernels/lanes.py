@@ -7,10 +7,11 @@ are (rows, B), the lane index last.
 """
 
 import math
+import sys
 
 import numpy as np
 
-from granchan.kernels import dem
+from granchan.kernels import _jit, dem, law, plastic
 from granchan.kernels._jit import jit, jit_noalias
 
 RUNNING = -1  # a lane's status while it runs; else a dem status code
@@ -218,3 +219,7 @@ def unsigned(lo, hi):
     """lo, hi as unsigned lane indices: Numba wraps negative signed indices around, and
     that select in every address keeps LLVM from proving a lane loop's stores apart."""
     return np.uint64(lo), np.uint64(hi)
+
+
+# these kernels compile in dem's: their cache must follow those files
+_jit.stamp_with_sources(globals(), dem, law, plastic, _jit, sys.modules[__name__])

@@ -43,8 +43,9 @@ counting on every call.
 """
 
 import math
+import sys
 
-from granchan.kernels import plastic
+from granchan.kernels import _jit, plastic
 from granchan.kernels._jit import jit
 
 
@@ -209,3 +210,7 @@ def wall_law(x, y, vx, vy, omega, slip, history, radius, point_x, point_y, norma
             r_dt if touch else 0.0, r_dc if touch else 0.0, r_wk if touch else 0.0,
             pe if touch else 0.0, es if touch else 0.0, history_out if touch else history,
             r_pl if touch else 0.0)
+
+
+# these helpers compile in plastic's: their cache must follow its file
+_jit.stamp_with_sources(globals(), plastic, _jit, sys.modules[__name__])
