@@ -1,7 +1,7 @@
 """granchan vs LAMMPS: cost per bead per step, and the 10^5-bead check on 2 MPI ranks.
 
     python benchmarks/lammps.py [--sizes 1e4,1e5,1e6] [--skip-costs] [--agreement]
-                                [--check] [--check-beads 1e5]
+                                [--check] [--check-beads 1e5] [--dt 5e-8] [--set KEY=VALUE]
 
 Cost: a ``hex-packing`` of about N beads (rows = 100 when N >= 1e5, else
 square), the paper's full model, struck at 0.55 m/s, dt = 5e-8 s,
@@ -10,6 +10,9 @@ would dominate a short run). granchan: RK4 and Verlet, 1 and 2 threads, best of 
 runs of S steps after a one-step set-up, (t_S - t_1)/((S - 1) N). LAMMPS
 (the exported deck, ``granchan lammps``): its own "Loop time" of S steps
 (setup excluded, the sensor dumps included) / (S N), on 1 and 2 MPI ranks.
+``--dt`` and ``--set`` (repeatable) change the cost runs' set-up, e.g. the
+kernel issue's (Hertz + Mindlin + walls, no damping, dt = 1e-7 s):
+``--dt 1e-7 --set contact.axial_damping=0 --set contact.rotational_damping=0``.
 
 --check: the issue's "Done when" for large packings: a hex packing of
 --check-beads beads (rows = 100) run long enough for the wave to pass the
@@ -48,12 +51,13 @@ def packing_text(n: float, dt: float, integrator: str = "verlet", threads: int =
             "sensor_every = 10\n")
 
 
-def granchan_cost(n: float, integrator: str, threads: int, steps: int) -> float:
-    """[ns] per bead per step."""
-    text = packing_text(n, 5e-8, integrator, threads)
-    config = load_config(text=text, overrides={"solver.duration": steps * 5e-8,
-                                               "solver.output_every": NO_STATES * steps})
-    one = config.with_overrides({"solver.duration": 5e-8, "solver.output_every": 1})
+def granchan_cost(n: float, integrator: str, threads: int, steps: int, dt: float = 5e-8,
+                  extra: tuple = ()) -> float:
+    """[ns] per bead per step (extra: KEY=VALUE overrides)."""
+    text = packing_text(n, dt, integrator, threads)
+    config = load_config(text=text, overrides=[*extra, f"solver.duration={steps * dt!r}",
+                                               f"solver.output_every={NO_STATES * steps}"])
+    one = config.with_overrides({"solver.duration": dt, "solver.output_every": 1})
     simulate(one)  # compiles/loads the kernels, builds nothing we keep
     start = time.perf_counter()
     result = simulate(one)
@@ -66,11 +70,12 @@ def granchan_cost(n: float, integrator: str, threads: int, steps: int) -> float:
     return (best - setup) / ((steps - 1) * result.packing.size) * 1e9
 
 
-def lammps_cost(n: float, ranks: int, steps: int, folder: Path) -> float:
+def lammps_cost(n: float, ranks: int, steps: int, folder: Path, dt: float = 5e-8,
+                extra: tuple = ()) -> float:
     """[ns] per bead per step (LAMMPS's loop time)."""
-    config = load_config(text=packing_text(n, 5e-8),
-                         overrides={"solver.duration": steps * 5e-8,
-                                    "solver.output_every": NO_STATES * steps})
+    config = load_config(text=packing_text(n, dt),
+                         overrides=[*extra, f"solver.duration={steps * dt!r}",
+                                    f"solver.output_every={NO_STATES * steps}"])
     deck, _, loop_time = lammps_experiment(config, folder, run=True, ranks=ranks)
     return loop_time / (steps * deck.packing.size) * 1e9
 
@@ -133,19 +138,25 @@ def main():
     parser.add_argument("--skip-costs", action="store_true")
     parser.add_argument("--agreement", action="store_true",
                         help="also the paper set-ups' LAMMPS vs granchan differences")
+    parser.add_argument("--dt", type=float, default=5e-8, help="[s] time step of the cost runs")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="config override of the cost runs (repeatable)")
     args = parser.parse_args()
+    cost = dict(dt=args.dt, extra=tuple(args.set))
     with tempfile.TemporaryDirectory(prefix="granchan-lammps-") as tmp:
         tmp = Path(tmp)
         if not args.skip_costs:
-            print("ns per bead per step (hex packings, dt = 5e-8 s, sensor_every = 10)")
+            print(f"ns per bead per step (hex packings, dt = {args.dt:g} s, sensor_every = 10"
+                  + "".join(f", {o}" for o in args.set) + ")")
             print("beads     steps  RK4 1t  RK4 2t  Verlet 1t  Verlet 2t  LAMMPS 1r  LAMMPS 2r")
             for size in (float(s) for s in args.sizes.split(",")):
                 steps = STEPS.get(size, 20)
-                row = [granchan_cost(size, "rk4", 1, steps), granchan_cost(size, "rk4", 2, steps),
-                       granchan_cost(size, "verlet", 1, steps),
-                       granchan_cost(size, "verlet", 2, steps),
-                       lammps_cost(size, 1, steps, tmp / f"{size:g}-1"),
-                       lammps_cost(size, 2, steps, tmp / f"{size:g}-2")]
+                row = [granchan_cost(size, "rk4", 1, steps, **cost),
+                       granchan_cost(size, "rk4", 2, steps, **cost),
+                       granchan_cost(size, "verlet", 1, steps, **cost),
+                       granchan_cost(size, "verlet", 2, steps, **cost),
+                       lammps_cost(size, 1, steps, tmp / f"{size:g}-1", **cost),
+                       lammps_cost(size, 2, steps, tmp / f"{size:g}-2", **cost)]
                 print(f"{size:<9.0e} {steps:5d}  " + "  ".join(f"{v:7.0f}" for v in row),
                       flush=True)
         if args.agreement:
