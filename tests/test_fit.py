@@ -113,8 +113,11 @@ def test_standard_errors_cover_the_truth_at_the_nominal_rate(tmp_path, chain, ga
         config = base.with_overrides({"contact.axial_damping": truth})
         data = measured(tmp_path, (config, simulate(config)), seed=seed, gain_error=gain_error,
                         **LAB_NOISE)
+        # (one process: 20 fits, each spawning its own 2 workers, spent most of this test
+        # starting them; the pool gives the single runs' numbers with 1 or 2 workers:
+        # tests/test_pool.py)
         result = fit(FitProblem(base, data, calibration=Calibration(gain_error)), [start],
-                     workers=2)
+                     workers=1)
         z.append((result.values[0] - truth) / result.stderr[0])
         bias.append(result.values[0] / truth - 1.0)
     within = [int(np.sum(np.abs(z) <= k)) for k in (1, 2)]
