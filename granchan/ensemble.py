@@ -65,7 +65,7 @@ def simulate_many(configs: Sequence[Config], threads: int = 1) -> list[Run]:
             for index, config, raw, _ in members:
                 results[index] = simulate(config, packing=raw)
             continue
-        bounds = ensemble.chunk_bounds(len(members), max(1, min(threads, len(members) // 2)))
+        bounds = ensemble.chunk_bounds(len(members), min(threads, len(members) // 2))
         batches.extend(members[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:]))
     if threads > 1 and len(batches) > 1:
         with ThreadPoolExecutor(min(threads, len(batches))) as pool:
