@@ -48,16 +48,39 @@ class Pace:
         self.steps = int(max(1, min(rate * self.seconds, 4 * max(self.steps, steps))))
 
 
+def dimension_of(config) -> int:
+    """geometry.dimension: 2 (the default) or 3."""
+    return int(config.resolved["geometry"].get("dimension") or 2)
+
+
+def state_tails(dimension: int) -> dict[str, tuple[int, ...]]:
+    """Each kernel output's shape per particle (3D: the angle rows hold quaternions)."""
+    if dimension == 3:
+        return {"position": (3,), "velocity": (3,), "angle": (4,), "omega": (3,)}
+    return {"position": (2,), "velocity": (2,), "angle": (), "omega": ()}
+
+
+def outputs_for(n_samples: int, n_states: int, n: int, n_sensors: int,
+                initial_energy: np.ndarray, dimension: int = 2) -> dem.Outputs:
+    """Zeroed :data:`dem.Outputs` for so many rows; in 3D the positions, velocities and
+    spins are (T, N, 3) and the ``angle`` rows hold the orientations (T, N, 4)."""
+    if dimension == 3:
+        return dem.Outputs(np.zeros((n_samples, n_sensors)), np.zeros((n_samples, dem.N_ENERGY)),
+                           np.zeros((n_states, n, 3)), np.zeros((n_states, n, 3)),
+                           np.zeros((n_states, n, 4)), np.zeros((n_states, n, 3)),
+                           initial_energy)
+    return dem.Outputs(np.zeros((n_samples, n_sensors)), np.zeros((n_samples, dem.N_ENERGY)),
+                       np.zeros((n_states, n, 2)), np.zeros((n_states, n, 2)),
+                       np.zeros((n_states, n)), np.zeros((n_states, n)), initial_energy)
+
+
 class MemorySink:
     """Outputs for the whole run, preallocated (what ``simulate`` returns)."""
 
     def __init__(self, n_samples: int, n_states: int, n: int, n_sensors: int,
-                 initial_energy: np.ndarray):
-        self.outputs = dem.Outputs(np.zeros((n_samples, n_sensors)),
-                                   np.zeros((n_samples, dem.N_ENERGY)),
-                                   np.zeros((n_states, n, 2)), np.zeros((n_states, n, 2)),
-                                   np.zeros((n_states, n)), np.zeros((n_states, n)),
-                                   initial_energy)
+                 initial_energy: np.ndarray, dimension: int = 2):
+        self.outputs = outputs_for(n_samples, n_states, n, n_sensors, initial_energy,
+                                   dimension)
 
     def limit(self, samples: int, states: int, step: int, step_end: int) -> int:
         return step_end
@@ -152,9 +175,10 @@ class TimeLoop:
 
     def _rebuild(self) -> None:
         n, contacts = self.run["n"], self.contacts
-        at = dem.layout(n, len(contacts.pair_i), len(contacts.wall_of), contacts.plastic)
+        dimension = self.run.get("dimension", 2)
+        at = self._layout(len(contacts.pair_i), len(contacts.wall_of))
         ledger = self.state[at.ledger:at.total].copy()
-        contacts.rebuild(self.state[at.position:at.velocity].reshape(n, 2).copy(),
+        contacts.rebuild(self.state[at.position:at.velocity].reshape(n, dimension).copy(),
                          self.state[at.pair_slip:at.wall_slip],
                          self.state[at.wall_slip:at.pair_history],
                          self.state[at.pair_history:at.wall_history],
@@ -180,9 +204,16 @@ class TimeLoop:
         """Whether the state that :meth:`saved` returned has this loop's layout (a
         checkpoint written before a layout change, e.g. one with a Hertz run's contact
         histories, does not)."""
-        at = dem.layout(self.run["n"], len(arrays["contacts/pair_i"]),
-                        len(arrays["contacts/wall_of"]), self.contacts.plastic)
+        at = self._layout(len(arrays["contacts/pair_i"]), len(arrays["contacts/wall_of"]))
         return np.shape(arrays["state"]) == (at.total,)
+
+    def _layout(self, n_pairs: int, n_wall: int) -> dem.Layout:
+        """The state's blocks for so many contacts (2D or 3D: run["dimension"])."""
+        if self.run.get("dimension", 2) == 3:
+            from granchan.kernels import dem3
+
+            return dem3.layout3(self.run["n"], n_pairs, n_wall, self.contacts.plastic)
+        return dem.layout(self.run["n"], n_pairs, n_wall, self.contacts.plastic)
 
     def restore(self, arrays: dict[str, np.ndarray], counters: dict) -> None:
         """Continue from what :meth:`saved` returned."""

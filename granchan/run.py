@@ -36,10 +36,10 @@ class Run:
         duration: [s] the simulated time.
         steps: the number of time steps taken.
         time: (T,) [s] the saved states' times (every ``solver.output_every`` steps).
-        position: (T, N, 2) [m]; particle 0 is the striker.
-        velocity: (T, N, 2) [m/s].
-        angle: (T, N) [rad].
-        omega: (T, N) [rad/s].
+        position: (T, N, 2) [m] (3D: (T, N, 3)); particle 0 is the striker.
+        velocity: (T, N, 2) [m/s] (3D: (T, N, 3)).
+        angle: (T, N) [rad] (3D: each bead's rotation angle since t = 0, 2 atan2(|q_xyz|, |q_w|)).
+        omega: (T, N) [rad/s] (3D: (T, N, 3), in the lab frame).
         sensor_time: (Ts,) [s] (every ``solver.sensor_every`` steps).
         sensor_force: (Ts, S) [N] the compressive force through each sensor bead.
         energy: each ledger term, (Ts,) [J] (docs/runfile.md).
@@ -49,6 +49,8 @@ class Run:
         contacts: every saved state's contacts (granchan.io.contacts.ContactFrames)
             with ``output.contacts = true``, else None.
         path: the run file it was read from (None for a run in memory, saved or not).
+        orientation: 3D only: (T, N, 4) [1] each bead's orientation, a unit quaternion
+            (w, x, y, z), the identity at t = 0 (None in 2D).
     """
 
     config: Config
@@ -72,6 +74,7 @@ class Run:
     extras: dict = field(default_factory=dict)   # integrator, threads
     contacts: ContactFrames | None = None        # output.contacts (granchan.io.contacts)
     path: Path | None = None
+    orientation: np.ndarray | None = None        # (T, N, 4) unit quaternions (w, x, y, z), 3D
     _attrs: dict | None = field(default=None, repr=False)
 
     @property
@@ -88,6 +91,11 @@ class Run:
                 f"samples of {self.sensor_force.shape[1] if self.sensor_force.ndim == 2 else 0}"
                 f" sensors; E0 = {self.initial_energy:.4g} J; "
                 f"{'in memory' if self.path is None else f'from {self.path}'}>")
+
+    @property
+    def dimension(self) -> int:
+        """2 or 3 (geometry.dimension): the length of a position."""
+        return int(self.packing.position.shape[-1])
 
     @property
     def attrs(self) -> dict:
@@ -153,3 +161,9 @@ class Run:
         from granchan.io.runfile import write_run
 
         return write_run(path, self.config, self, extra_attrs)
+
+
+def rotation_angle(orientation: np.ndarray) -> np.ndarray:
+    """(..., 4) unit quaternions (w, x, y, z) -> (...) rotation angles in [0, pi] [rad]."""
+    return 2.0 * np.arctan2(np.linalg.norm(orientation[..., 1:], axis=-1),
+                            np.abs(orientation[..., 0]))

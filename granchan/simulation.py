@@ -35,7 +35,7 @@ from typing import Callable
 
 import numpy as np
 
-from granchan.run import Run
+from granchan.run import Run, rotation_angle
 from granchan.model.config import Config
 from granchan.model.contact import pair_coefficients, wall_coefficients
 from granchan.model.geometry import Packing, build_packing
@@ -43,7 +43,8 @@ from granchan.model.precompress import precompress
 from granchan.kernels import dem
 from granchan.kernels import rk4, verlet
 from granchan.kernels.neighbors import build_pairs, build_wall_contacts, carry_over
-from granchan.loop import MemorySink, TimeLoop
+# (dimension_of also for granchan.ensemble, which does not import the loop)
+from granchan.loop import MemorySink, TimeLoop, dimension_of, state_tails  # noqa: F401
 
 SKIN_FRACTION = 0.1  # Verlet skin as a fraction of the smallest radius
 OVERLAP_LIMIT = 0.05  # stop when an overlap exceeds 5% of a bead radius
@@ -71,12 +72,23 @@ STATUS_TEXT = {
 }
 
 
+def _carry_vectors(old_first, old_second, old_values, new_first, new_second, stride, width):
+    """carry_over for ``width`` values per contact (3D slips: 3), flat in and out."""
+    if width == 1:
+        return carry_over(old_first, old_second, old_values, new_first, new_second, stride)
+    old = np.asarray(old_values).reshape(-1, width)
+    columns = [carry_over(old_first, old_second, np.ascontiguousarray(old[:, a]), new_first,
+                          new_second, stride) for a in range(width)]
+    return np.column_stack(columns).reshape(-1) if columns[0].size else np.zeros(0)
+
+
 class _Contacts:
     """Candidate contact lists and their coefficient rows, rebuilt on demand."""
 
     def __init__(self, packing: Packing, config: Config):
         contact = config.contact
         self.packing = packing
+        self.dimension = int(packing.position.shape[1])
         self.options = dict(tangential=contact.tangential,
                             axial_damping=contact.axial_damping,
                             rotational_damping=contact.rotational_damping)
@@ -101,17 +113,26 @@ class _Contacts:
                 pair_history: np.ndarray, wall_history: np.ndarray):
         p = self.packing
         n = p.size
-        pair_i, pair_j = build_pairs(position, p.radius, self.skin)
-        wall_of, wall_particle = build_wall_contacts(position, p.radius, p.wall_point,
-                                                     p.wall_normal, self.skin)
+        if self.dimension == 3:
+            from granchan.kernels.neighbors3 import build_pairs3, build_wall_contacts3
+
+            pair_i, pair_j = build_pairs3(position, p.radius, self.skin)
+            wall_of, wall_particle = build_wall_contacts3(position, p.radius, p.wall_point,
+                                                          p.wall_normal, self.skin)
+        else:
+            pair_i, pair_j = build_pairs(position, p.radius, self.skin)
+            wall_of, wall_particle = build_wall_contacts(position, p.radius, p.wall_point,
+                                                         p.wall_normal, self.skin)
         if p.wall_passes_striker is not None and p.wall_passes_striker.any():
             # the precompression stop holds the beads, not the striker (granchan.model.precompress)
             keep = ~((wall_particle == 0) & p.wall_passes_striker[wall_of])
             wall_of, wall_particle = wall_of[keep], wall_particle[keep]
-        self.pair_slip = carry_over(self.pair_i, self.pair_j, pair_slip, pair_i, pair_j, n)
+        width = 3 if self.dimension == 3 else 1  # a 3D slip is a 3-vector
+        self.pair_slip = _carry_vectors(self.pair_i, self.pair_j, pair_slip, pair_i, pair_j, n,
+                                        width)
         n_walls = max(len(p.wall_point), 1)
-        self.wall_slip = carry_over(self.wall_particle, self.wall_of, wall_slip,
-                                    wall_particle, wall_of, n_walls)
+        self.wall_slip = _carry_vectors(self.wall_particle, self.wall_of, wall_slip,
+                                        wall_particle, wall_of, n_walls, width)
         if self.plastic:  # (a Hertz run keeps none: empty)
             self.pair_history = carry_over(self.pair_i, self.pair_j, pair_history, pair_i,
                                            pair_j, n)
@@ -175,9 +196,12 @@ class _Stepper:
     def __init__(self, config: Config, packing: Packing):
         self.integrator = config.solver.integrator
         self.threads = SINGLE_RUN_THREADS
+        self.dimension = int(packing.position.shape[1])
         # Verlet's accelerations carried between steps (RK4 carries none)
         verlet_run = self.integrator == "verlet"
-        self.carry = np.zeros(verlet.carry_size(packing.size) if verlet_run else 0)
+        size = (6 * packing.size + dem.N_LEDGER if self.dimension == 3
+                else verlet.carry_size(packing.size))
+        self.carry = np.zeros(size if verlet_run else 0)
 
     def saved(self) -> dict[str, np.ndarray]:
         return {"carry": self.carry}
@@ -187,6 +211,14 @@ class _Stepper:
 
     def __call__(self, state, step, contacts, bodies, options, sensing, schedule, reference,
                  outputs):
+        if self.dimension == 3:
+            from granchan.kernels import dem3, verlet3
+
+            if self.integrator == "verlet":
+                return verlet3.integrate3(state, self.carry, step, contacts, bodies, options,
+                                          sensing, schedule, reference, outputs)
+            return dem3.integrate3(state, step, contacts, bodies, options, sensing, schedule,
+                                   reference, outputs)
         if self.integrator == "verlet":
             return verlet.integrate(state, self.carry, step, contacts, bodies, options, sensing,
                                     schedule, reference, outputs)
@@ -194,11 +226,16 @@ class _Stepper:
                              reference, outputs)
 
 
-def kernels_cold(integrator: str) -> bool:
+def kernels_cold(integrator: str, dimension: int = 2) -> bool:
     """Whether the time loop of ``integrator`` ("rk4" or "verlet") must be compiled before it
     runs: no machine code for it in this process and none in Numba's on-disk cache (no
     index, or one that the sources' content stamp makes stale: kernels/_jit.py)."""
-    kernel = verlet.integrate if integrator == "verlet" else rk4.integrate
+    if dimension == 3:
+        from granchan.kernels import dem3, verlet3
+
+        kernel = verlet3.integrate3 if integrator == "verlet" else dem3.integrate3
+    else:
+        kernel = verlet.integrate if integrator == "verlet" else rk4.integrate
     if kernel.overloads:
         return False
     cache_file = getattr(kernel._cache, "_cache_file", None)
@@ -223,17 +260,24 @@ def prepare(config: Config, packing: Packing | None = None) -> TimeLoop:
                         packing.wall_normal)
     sensing = dem.Sensing(sensor_slot, packing.position[:, 0].copy(), sensors)
 
+    dimension = int(packing.position.shape[1])
     contacts = _Contacts(packing, config)
     contacts.rebuild(packing.position, *[np.empty(0)] * 4)
-    motion = np.concatenate([packing.position.ravel(), packing.velocity.ravel(),
-                             np.zeros(n), packing.omega])
+    if dimension == 3:  # orientations start at the identity (1, 0, 0, 0)
+        turned = np.zeros((n, 4))
+        turned[:, 0] = 1.0
+        motion = np.concatenate([packing.position.ravel(), packing.velocity.ravel(),
+                                 turned.ravel(), packing.omega.ravel()])
+    else:
+        motion = np.concatenate([packing.position.ravel(), packing.velocity.ravel(),
+                                 np.zeros(n), packing.omega])
     state = np.concatenate([motion, contacts.pair_slip, contacts.wall_slip,
                             contacts.pair_history, contacts.wall_history,
                             np.zeros(dem.N_LEDGER)])
     run = dict(dt=solver.dt, total_steps=int(round(solver.duration / solver.dt)),
                sensor_every=solver.sensor_every, output_every=solver.output_every,
                half_skin_sq=(0.5 * contacts.skin) ** 2, overlap_limit=OVERLAP_LIMIT,
-               ledger_tolerance=LEDGER_TOLERANCE, n=n)
+               ledger_tolerance=LEDGER_TOLERANCE, n=n, dimension=dimension)
     loop = TimeLoop(state, contacts, _Stepper(config, packing),
                     _contact_recorder(config, packing),  # output.contacts: lists at output steps
                     bodies, law_options(config), sensing, run)
@@ -258,7 +302,7 @@ def simulate(config: Config, packing: Packing | None = None,
     loop = prepare(config, packing)
     n_samples, n_states = row_counts(loop)
     sink = MemorySink(n_samples, n_states, loop.run["n"], len(loop.packing.sensors),
-                      loop.initial_energy)
+                      loop.initial_energy, loop.run["dimension"])
     total = loop.run["total_steps"]
     loop.advance(sink, on_chunk=None if progress is None else
                  (lambda lp: progress(lp.step, total)))
@@ -314,8 +358,13 @@ def result_of(loop: TimeLoop, states: dict[str, np.ndarray], sensor_force: np.nd
     dt, se, oe = r["dt"], r["sensor_every"], r["output_every"]
     status, message = status_of(loop)
     n = r["n"]
-    states = {name: states.get(name, np.zeros((0, n, 2) if name in ("position", "velocity")
-                                              else (0, n))) for name in STATE_NAMES}
+    dimension = r.get("dimension", 2)
+    tails = state_tails(dimension)
+    states = {name: states.get(name, np.zeros((0, n, *tails[name]))) for name in STATE_NAMES}
+    orientation = None
+    if dimension == 3:  # the kernel's angle rows are the orientations
+        orientation = states["angle"]
+        states["angle"] = rotation_angle(orientation)
     return Run(
         config=loop.config, packing=loop.packing, dt=dt, duration=r["total_steps"] * dt,
         steps=loop.step, time=np.arange(loop.states) * oe * dt,
@@ -328,7 +377,10 @@ def result_of(loop: TimeLoop, states: dict[str, np.ndarray], sensor_force: np.nd
         extras={"integrator": loop.stepper.integrator, "threads": loop.stepper.threads},
         contacts=(loop.recorder.frames(dt, loop.states) if loop.recorder is not None
                   else None),
+        orientation=orientation,
     )
+
+
 
 
 def _contact_recorder(config: Config, packing: Packing):

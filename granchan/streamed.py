@@ -41,9 +41,10 @@ from granchan.io.compare import refuse_replacing
 from granchan.io.runfile import Run, read_run, root_attributes, write_sidecar
 from granchan.io.stream import RunStream, output_choices
 from granchan.kernels import dem
-from granchan.loop import TimeLoop
+from granchan.loop import TimeLoop, outputs_for
 from granchan.simulation import prepare, result_of
 
+OUTPUT_OF = {"orientation": "angle"}  # a run-file state dataset -> its kernel output
 BUFFER_BYTES = 64 << 20  # rows held in memory between appends (at least one state frame)
 
 
@@ -53,9 +54,11 @@ class FileSink:
     def __init__(self, stream: RunStream, loop: TimeLoop):
         self.stream, self.fields = stream, stream.fields
         self.n, self.n_sensors = loop.run["n"], len(loop.packing.sensors)
+        self.dimension = loop.run.get("dimension", 2)
         self.every = loop.run["sensor_every"], loop.run["output_every"]
         self.initial_energy = loop.initial_energy
-        self.frames = max(1, BUFFER_BYTES // (48 * self.n))
+        # a state frame: 6 numbers a particle in 2D, 13 in 3D
+        self.frames = max(1, BUFFER_BYTES // ((104 if self.dimension == 3 else 48) * self.n))
         self.rows = max(1, BUFFER_BYTES // (8 * (self.n_sensors + dem.N_ENERGY)))
         self.outputs = None
 
@@ -70,18 +73,17 @@ class FileSink:
         if out is None or len(out.energy) < sample_rows or len(out.angle) < state_rows:
             sample_rows = max(sample_rows, 0 if out is None else len(out.energy))
             state_rows = max(state_rows, 0 if out is None else len(out.angle))
-            n = self.n
-            out = self.outputs = dem.Outputs(
-                np.zeros((sample_rows, self.n_sensors)), np.zeros((sample_rows, dem.N_ENERGY)),
-                np.zeros((state_rows, n, 2)), np.zeros((state_rows, n, 2)),
-                np.zeros((state_rows, n)), np.zeros((state_rows, n)), self.initial_energy)
+            out = self.outputs = outputs_for(sample_rows, state_rows, self.n, self.n_sensors,
+                                             self.initial_energy, self.dimension)
         return out, samples, states
 
     def commit(self, outputs, samples: tuple[int, int], states: tuple[int, int]) -> None:
         k = samples[1] - samples[0]
         self.stream.append_samples(outputs.sensor_force[:k], outputs.energy[:k])
         k = states[1] - states[0]
-        self.stream.append_states({name: getattr(outputs, name)[:k] for name in self.fields})
+        # (3D: the kernel's angle rows are the orientations)
+        self.stream.append_states({name: getattr(outputs, OUTPUT_OF.get(name, name))[:k]
+                                   for name in self.fields})
 
 
 def run_to_file(config, path: str | Path, *, resume: bool = False,

@@ -312,8 +312,9 @@ def test_a_cold_first_run_says_it_compiles_in_one_line(tmp_path, write_config, m
     import granchan.simulation as simulation_module
 
     warmed = []
-    monkeypatch.setattr(simulation_module, "kernels_cold", lambda integrator: True)
-    monkeypatch.setattr(sweep_module, "warm_up", lambda integrator: warmed.append(integrator))
+    monkeypatch.setattr(simulation_module, "kernels_cold", lambda integrator, dimension=2: True)
+    monkeypatch.setattr(sweep_module, "warm_up",
+                        lambda integrator, dimension=2: warmed.append(integrator))
     config = write_config(WIDE)
     result = invoke("run", str(config), "-o", str(tmp_path / "c.h5"), "--set",
                     "solver.duration=1e-6", "--set", "solver.integrator=verlet")

@@ -104,18 +104,21 @@ def run_point(task: PointTask) -> dict:
     return {"status": result.status, "message": result.message, **summarize(result)}
 
 
-def warm_up(integrator: str = "rk4", threads: int = 1) -> None:
+def warm_up(integrator: str = "rk4", threads: int = 1, dimension: int = 2) -> None:
     """Load (or compile, once, into the on-disk cache) the kernels a sweep uses.
 
-    A 3-bead channel for two steps with the sweep's integrator and threads:
-    the kernels' compiled signatures depend on array types only, so every
-    later point reuses them.
+    A 3-bead channel for two steps with the sweep's integrator, threads and
+    dimension: the kernels' compiled signatures depend on array types only,
+    so every later point reuses them.
     """
     from granchan.simulation import simulate
 
+    overrides = {"solver.integrator": integrator, "solver.threads": threads,
+                 "solver.dt": 1e-7, "solver.duration": 2e-7}
+    if dimension == 3:
+        overrides["geometry.dimension"] = 3
     simulate(load_config(text='[geometry]\nkind = "hex-channel"\nbeads = 3\n',
-                         overrides={"solver.integrator": integrator, "solver.threads": threads,
-                                    "solver.dt": 1e-7, "solver.duration": 2e-7}))
+                         overrides=overrides))
 
 
 def _is_complete(path: Path, config: Config) -> bool:
@@ -264,7 +267,8 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
             if progress is not None:
                 progress(point, done, len(points))
     solver = base.solver
-    warm = functools.partial(warm_up, solver.integrator, solver.threads)
+    warm = functools.partial(warm_up, solver.integrator, solver.threads,
+                             int(base.resolved["geometry"].get("dimension") or 2))
     own = executor is None
     if own and tasks:
         if scheduler is None:

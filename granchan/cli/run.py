@@ -52,7 +52,8 @@ def run_experiment(config_path: Path, output: Path | None = None, overrides=(),
         for line in follower_notes(config_path.read_text(encoding="utf-8"),
                                    load_config(config_path), _given_keys(overrides)):
             console.print(line, soft_wrap=True, highlight=False, markup=False)
-        compile_kernels(config.solver.integrator)
+        compile_kernels(config.solver.integrator,
+                        int(config.resolved["geometry"].get("dimension") or 2))
     with step_progress(config.name, show_progress) as progress:
         result = run_to_file(config, path, resume=resume, progress=progress, command=again,
                              overwrite=overwrite)
@@ -66,18 +67,18 @@ def _given_keys(overrides) -> list[str]:
     return [parse_override(item)[0] for item in overrides]
 
 
-def compile_kernels(integrator: str) -> None:
+def compile_kernels(integrator: str, dimension: int = 2) -> None:
     """Compile the time loop of ``integrator`` now, with one line that says so, when it is not
     in Numba's cache yet (the first run after an install or a kernel change)."""
     from granchan import simulation
 
-    if not simulation.kernels_cold(integrator):
+    if not simulation.kernels_cold(integrator, dimension):
         return
     from granchan.batch.sweep import warm_up
 
     console.print("compiling the simulation kernels, first run only...", end="", soft_wrap=True)
     began = time.perf_counter()
-    warm_up(integrator)
+    warm_up(integrator, dimension=dimension)
     console.print(f" {time.perf_counter() - began:.0f} s")
 
 

@@ -48,15 +48,18 @@ from granchan.errors import ConfigError, InputError
 from granchan.io.atomic import atomic_path
 from granchan.io.compare import open_run_file
 from granchan.io.contacts import contacts_of
-from granchan.io.stream import RunStream, output_choices
+from granchan.io.stream import RunStream, output_choices, state_fields
 from granchan.io.xdmf import write_xdmf
 from granchan.kernels.dem import ENERGY_TERMS
 from granchan.model.config import Config, load_config
 from granchan.model.contact import restitution_from_damping
 from granchan.model.geometry import Packing, build_packing
-from granchan.run import Run  # (re-exported: granchan.io.runfile.Run as before)
+from granchan.run import Run, rotation_angle  # (re-exported: granchan.io.runfile.Run as before)
 
-SCHEMA_VERSION = 1
+# 2: the 3D layout (geometry.dimension = 3: (T, N, 3) states, /state/orientation);
+# a 2D file's layout is schema 1's and records 1, so 2D files are as they were
+SCHEMA_VERSION = 2
+SCHEMA_VERSION_2D = 1
 # terms added later than schema 1's first files: read as zeros from an older file
 LATER_TERMS = ("plastic_loss",)
 # (no /state: output.fields may leave any state dataset out)
@@ -76,7 +79,7 @@ def root_attributes(run: Run, config: Config | None = None) -> dict:
     """The root attributes a run file of ``run`` carries (module docstring)."""
     config = config if config is not None else run.config
     attrs = {
-        "schema_version": SCHEMA_VERSION,
+        "schema_version": SCHEMA_VERSION if run.dimension == 3 else SCHEMA_VERSION_2D,
         "granchan_version": __version__,
         "config": config.toml,
         "config_source": config.source,
@@ -165,11 +168,22 @@ def read_run(path: str | Path, *, states: bool = True) -> Run:
             raise InputError(f"{path}: its recorded config does not load: {exc}") from None
         get = lambda name: f[name][()]  # noqa: E731
         n = len(f["particles/radius"])
+        dimension = int(f["walls/point"].shape[1]) if f["walls/point"].ndim == 2 else 2
+        if "particles/initial_position" in f:
+            dimension = int(f["particles/initial_position"].shape[1])
+        tails = state_fields(dimension)
 
-        def state(name, tail):  # output.fields may leave a state dataset out
+        def state(name, tail=None):  # output.fields may leave a state dataset out
             if states and f"state/{name}" in f:
                 return get(f"state/{name}")
-            return np.zeros((0, n, *tail))
+            return np.zeros((0, n, *(tails[name][1] if tail is None else tail)))
+
+        orientation = state("orientation") if dimension == 3 else None
+        if dimension == 3:
+            angle = (rotation_angle(orientation) if len(orientation)
+                     else np.zeros((len(orientation), n)))
+        else:
+            angle = state("angle")
 
         return Run(
             config=config, packing=_read_packing(f, config), path=path, _attrs=attrs,
@@ -182,8 +196,8 @@ def read_run(path: str | Path, *, states: bool = True) -> Run:
             extras={"integrator": attrs.get("integrator", config.solver.integrator),
                     "threads": int(attrs.get("threads", 1))},
             time=get("time"),
-            position=state("position", (2,)), velocity=state("velocity", (2,)),
-            angle=state("angle", ()), omega=state("omega", ()),
+            position=state("position"), velocity=state("velocity"), angle=angle,
+            omega=state("omega"), orientation=orientation,
             sensor_time=get("sensors/time"), sensor_force=get("sensors/force"),
             energy={t: get(f"energy/{t}") if f"energy/{t}" in f
                     else np.zeros(len(f["energy/translational_kinetic"])) for t in ENERGY_TERMS},

@@ -28,15 +28,29 @@ from granchan.kernels.dem import ENERGY_TERMS
 # state dataset -> (units, trailing shape per particle)
 STATE_FIELDS = {"position": ("m", (2,)), "velocity": ("m/s", (2,)), "angle": ("rad", ()),
                 "omega": ("rad/s", ())}
+# 3D (geometry.dimension = 3): 3-vectors, and each bead's orientation quaternion
+# (w, x, y, z) in place of the angle
+STATE_FIELDS_3D = {"position": ("m", (3,)), "velocity": ("m/s", (3,)),
+                   "orientation": ("1", (4,)), "omega": ("rad/s", (3,))}
 COMPRESSION = ("none", "lzf", "gzip")
 CHUNK_BYTES = 1 << 16
 
 
+def state_fields(dimension: int) -> dict[str, tuple[str, tuple[int, ...]]]:
+    """The state datasets of a run of this dimension: name -> (units, shape per particle)."""
+    return STATE_FIELDS_3D if dimension == 3 else STATE_FIELDS
+
+
 def output_choices(config) -> tuple[tuple[str, ...], str]:
-    """(state fields, compression) of a config's [output] (defaults: all fields, none)."""
+    """(state fields, compression) of a config's [output] (defaults: all fields, none).
+    In 3D "angle" in output.fields means the orientation (what 3D has in its place)."""
     output = config.resolved.get("output", {})
-    fields = output.get("fields") or list(STATE_FIELDS)
-    return tuple(f for f in STATE_FIELDS if f in fields), output.get("compression") or "none"
+    dimension = int(config.resolved["geometry"].get("dimension") or 2)
+    known = state_fields(dimension)
+    fields = list(output.get("fields") or known)
+    if dimension == 3:
+        fields = ["orientation" if f == "angle" else f for f in fields]
+    return tuple(f for f in known if f in fields), output.get("compression") or "none"
 
 
 class RunStream:
@@ -60,6 +74,7 @@ class RunStream:
         """Write the static datasets of ``packing`` and the empty growing ones into ``f``."""
         filters = {} if compression == "none" else {"compression": compression}
         n, n_sensors = packing.size, len(packing.sensors)
+        dimension = int(packing.position.shape[1])
 
         def put(name, data, units):
             ds = f.create_dataset(name, data=np.asarray(data), track_times=False)
@@ -80,8 +95,8 @@ class RunStream:
         put("particles/youngs_modulus", packing.youngs_modulus, "Pa")
         put("particles/poisson_ratio", packing.poisson_ratio, "1")
         put("particles/initial_position", packing.position, "m")
-        put("walls/point", packing.wall_point.reshape(-1, 2), "m")
-        put("walls/normal", packing.wall_normal.reshape(-1, 2), "1")
+        put("walls/point", packing.wall_point.reshape(-1, dimension), "m")
+        put("walls/normal", packing.wall_normal.reshape(-1, dimension), "1")
         if packing.material_index is not None:
             put("particles/material_index", packing.material_index, "1")
             f["particles"].attrs["material_names"] = list(packing.material_names)
@@ -89,7 +104,7 @@ class RunStream:
             put("walls/passes_striker", packing.wall_passes_striker.astype(np.int8), "1")
         grow("time", (), "s")
         for name in fields:
-            units, tail = STATE_FIELDS[name]
+            units, tail = state_fields(dimension)[name]
             grow(f"state/{name}", (n, *tail), units)
         grow("sensors/time", (), "s")
         put("sensors/particle", packing.sensors, "1")

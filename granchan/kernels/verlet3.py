@@ -1,0 +1,293 @@
+"""Velocity Verlet in 3D: the 2D scheme (:mod:`granchan.kernels.verlet`) on the 3D state.
+
+The steps are the 2D loop's, with 3-vectors:
+
+1. kick and drift: v_h = v_n + dt/2 a_n, w_h = w_n + dt/2 alpha_n,
+   s_n+1 = s_n + dt v_h; the orientation turns by the rotation of angle
+   |w_h| dt about w_h (exactly, so it stays a unit quaternion);
+2. xi += dt xi'(mid-step), xi' = v_t - n (n'.xi) at the mid-step positions
+   with the mid-step velocities (0 for a contact not touching then, or
+   without tangential stiffness);
+3. one evaluation (:func:`granchan.kernels.dem3.evaluate3`, truncating) at
+   the new positions with the predicted velocities v_h + dt/2 a_n;
+4. v_n+1 = v_h + dt/2 a_n+1, w_n+1 = w_h + dt/2 alpha_n+1;
+5. the ledger by the trapezoid rule, with the truncated contacts' D_c' and
+   W_K' taken at the slip the step reached, as in 2D.
+
+``carry`` holds a (3N), alpha (3N) and the ledger rates (5) between calls.
+"""
+
+import math
+import sys
+
+import numpy as np
+
+from granchan.kernels import _jit, dem, dem3, law, law3, plastic
+from granchan.kernels._jit import jit
+
+
+@jit
+def carry_size3(n):
+    """Length of the carry vector: a (3N) | alpha (3N) | ledger rates (dem.N_LEDGER)."""
+    return 6 * n + dem.N_LEDGER
+
+
+@jit
+def kick_drift3(state, carry, half_velocity, n, dt, at):
+    """Step 1 and the velocity prediction, in place; half_velocity (6N,) gets v_h, w_h."""
+    half = 0.5 * dt
+    for k in range(3 * n):
+        acceleration = carry[k]
+        v_half = state[at.velocity + k] + half * acceleration
+        half_velocity[k] = v_half
+        state[at.position + k] += dt * v_half
+        state[at.velocity + k] = v_half + half * acceleration
+        alpha = carry[3 * n + k]
+        w_half = state[at.omega + k] + half * alpha
+        half_velocity[3 * n + k] = w_half
+        state[at.omega + k] = w_half + half * alpha
+    for p in range(n):
+        wx = half_velocity[3 * n + 3 * p]
+        wy = half_velocity[3 * n + 3 * p + 1]
+        wz = half_velocity[3 * n + 3 * p + 2]
+        speed = math.sqrt(wx * wx + wy * wy + wz * wz)
+        if speed == 0.0:
+            continue
+        angle = 0.5 * speed * dt
+        c = math.cos(angle)
+        s = math.sin(angle) / speed
+        rx, ry, rz = s * wx, s * wy, s * wz
+        q = at.angle + 4 * p
+        qw, qx, qy, qz = state[q], state[q + 1], state[q + 2], state[q + 3]
+        # (c, r) (qw, v) = (c qw - r.v, c v + qw r + r x v)
+        state[q] = c * qw - (rx * qx + ry * qy + rz * qz)
+        state[q + 1] = c * qx + qw * rx + ry * qz - rz * qy
+        state[q + 2] = c * qy + qw * ry + rz * qx - rx * qz
+        state[q + 3] = c * qz + qw * rz + rx * qy - ry * qx
+
+
+@jit
+def correct3(state, deriv, carry, half_velocity, n, dt, at):
+    """Step 4, in place; keeps a_n+1, alpha_n+1 in carry."""
+    half = 0.5 * dt
+    for k in range(3 * n):
+        acceleration = deriv[at.velocity + k]
+        state[at.velocity + k] = half_velocity[k] + half * acceleration
+        carry[k] = acceleration
+        alpha = deriv[at.omega + k]
+        state[at.omega + k] = half_velocity[3 * n + k] + half * alpha
+        carry[3 * n + k] = alpha
+
+
+@jit(forceinline=True)
+def _slip_rate(dx, dy, dz, reach, rvx, rvy, rvz, wx, wy, wz, sx, sy, sz):
+    """xi' [m/s] of a pair at offset (dx, dy, dz) = s_j - s_i with relative velocity
+    rv = v_i - v_j and w = a_i w_i + a_j w_j [m/s]; zeros if apart. reach = 0 marks a
+    wall: n = (dx, dy, dz) is then its unit normal and does not turn."""
+    inverse = 0.0
+    if reach > 0.0:
+        dist_sq = dx * dx + dy * dy + dz * dz
+        if dist_sq >= reach * reach:
+            return 0.0, 0.0, 0.0
+        inverse = 1.0 / math.sqrt(dist_sq)
+        nx, ny, nz = dx * inverse, dy * inverse, dz * inverse
+    else:
+        nx, ny, nz = dx, dy, dz
+    rate_n = rvx * nx + rvy * ny + rvz * nz
+    vtx = rvx + wy * nz - wz * ny - rate_n * nx
+    vty = rvy + wz * nx - wx * nz - rate_n * ny
+    vtz = rvz + wx * ny - wy * nx - rate_n * nz
+    turn = -((rvx * sx + rvy * sy + rvz * sz) - rate_n * (nx * sx + ny * sy + nz * sz)) \
+        * inverse
+    return vtx - nx * turn, vty - ny * turn, vtz - nz * turn
+
+
+@jit
+def midpoint_slip3(state, half_velocity, n, dt, at, contacts, bodies, exact_arm):
+    """Step 2: xi += dt xi'(mid-step) for every contact, in place (after kick_drift3)."""
+    half = 0.5 * dt
+    pos = at.position
+    radius = bodies.radius
+    om = 3 * n
+    for c in range(contacts.pair_i.shape[0]):
+        if contacts.pair_coef[c, 1] <= 0.0:
+            continue
+        i = contacts.pair_i[c]
+        j = contacts.pair_j[c]
+        # mid-step positions (s_n + s_n+1)/2 = s_n+1 - dt/2 v_h
+        dx = (state[pos + 3 * j] - half * half_velocity[3 * j]) \
+            - (state[pos + 3 * i] - half * half_velocity[3 * i])
+        dy = (state[pos + 3 * j + 1] - half * half_velocity[3 * j + 1]) \
+            - (state[pos + 3 * i + 1] - half * half_velocity[3 * i + 1])
+        dz = (state[pos + 3 * j + 2] - half * half_velocity[3 * j + 2]) \
+            - (state[pos + 3 * i + 2] - half * half_velocity[3 * i + 2])
+        reach = radius[i] + radius[j]
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        overlap = reach - dist
+        arm_i = radius[i] - 0.5 * overlap if exact_arm else radius[i]
+        arm_j = radius[j] - 0.5 * overlap if exact_arm else radius[j]
+        slot = at.pair_slip + 3 * c
+        rx, ry, rz = _slip_rate(
+            dx, dy, dz, reach,
+            half_velocity[3 * i] - half_velocity[3 * j],
+            half_velocity[3 * i + 1] - half_velocity[3 * j + 1],
+            half_velocity[3 * i + 2] - half_velocity[3 * j + 2],
+            arm_i * half_velocity[om + 3 * i] + arm_j * half_velocity[om + 3 * j],
+            arm_i * half_velocity[om + 3 * i + 1] + arm_j * half_velocity[om + 3 * j + 1],
+            arm_i * half_velocity[om + 3 * i + 2] + arm_j * half_velocity[om + 3 * j + 2],
+            state[slot], state[slot + 1], state[slot + 2])
+        state[slot] += dt * rx
+        state[slot + 1] += dt * ry
+        state[slot + 2] += dt * rz
+    point, normal = bodies.wall_point, bodies.wall_normal
+    for q in range(contacts.wall_of.shape[0]):
+        if contacts.wall_coef[q, 1] <= 0.0:
+            continue
+        i = contacts.wall_particle[q]
+        w = contacts.wall_of[q]
+        dist = 0.0
+        for a in range(3):
+            dist += (state[pos + 3 * i + a] - half * half_velocity[3 * i + a]
+                     - point[w, a]) * normal[w, a]
+        overlap = radius[i] - dist
+        if overlap <= 0.0:
+            continue
+        arm = radius[i] - 0.5 * overlap if exact_arm else radius[i]
+        slot = at.wall_slip + 3 * q
+        rx, ry, rz = _slip_rate(
+            -normal[w, 0], -normal[w, 1], -normal[w, 2], 0.0, half_velocity[3 * i],
+            half_velocity[3 * i + 1], half_velocity[3 * i + 2],
+            arm * half_velocity[om + 3 * i], arm * half_velocity[om + 3 * i + 1],
+            arm * half_velocity[om + 3 * i + 2], state[slot], state[slot + 1],
+            state[slot + 2])
+        state[slot] += dt * rx
+        state[slot + 1] += dt * ry
+        state[slot + 2] += dt * rz
+
+
+@jit
+def truncation_rates3(state, deriv, slip_before, at, contacts, bodies):
+    """(D_c', W_K') summed at untruncated minus truncated slips [W] (verlet.truncation_rates
+    in 3D): D_c' = K (xi_after - xi_before).xi', W_K' = 1/4 K_coef d^-0.5 d_n'
+    (|xi_before|^2 - |xi_after|^2), over the contacts whose xi the evaluation's
+    truncation changed to a non-zero value."""
+    pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef = contacts
+    radius, _, _, wall_point, wall_normal = bodies
+    pos, vel = at.position, at.velocity
+    n_pairs = pair_i.shape[0]
+    extra_dc = 0.0
+    extra_wk = 0.0
+    for c in range(n_pairs + wall_of.shape[0]):
+        slot = at.pair_slip + 3 * c  # (the wall block follows the pair block)
+        changed = False
+        after_sq = 0.0
+        before_sq = 0.0
+        for a in range(3):
+            changed = changed or state[slot + a] != slip_before[3 * c + a]
+            after_sq += state[slot + a] ** 2
+            before_sq += slip_before[3 * c + a] ** 2
+        if not changed or after_sq == 0.0 or after_sq == before_sq:
+            continue
+        if c < n_pairs:
+            i = pair_i[c]
+            j = pair_j[c]
+            k_coef = pair_coef[c, 1]
+            dist_sq = 0.0
+            approach = 0.0
+            for a in range(3):
+                d = state[pos + 3 * j + a] - state[pos + 3 * i + a]
+                dist_sq += d * d
+                approach += (state[vel + 3 * i + a] - state[vel + 3 * j + a]) * d
+            dist = math.sqrt(dist_sq)
+            overlap = radius[i] + radius[j] - dist
+            rate_n = approach / dist
+        else:
+            q = c - n_pairs
+            i = wall_particle[q]
+            w = wall_of[q]
+            k_coef = wall_coef[q, 1]
+            dist = 0.0
+            rate_n = 0.0
+            for a in range(3):
+                dist += (state[pos + 3 * i + a] - wall_point[w, a]) * wall_normal[w, a]
+                rate_n -= state[vel + 3 * i + a] * wall_normal[w, a]
+            overlap = radius[i] - dist
+        root = math.sqrt(overlap)
+        stiffness = k_coef * root
+        for a in range(3):
+            extra_dc += stiffness * (state[slot + a] - slip_before[3 * c + a]) \
+                * deriv[slot + a]
+        extra_wk += 0.25 * k_coef / root * rate_n * (before_sq - after_sq)
+    return extra_dc, extra_wk
+
+
+@jit
+def _record3(state, step, at, bodies, schedule, probe, outputs):
+    """Samples and outputs of step ``step`` after its evaluation (KE and KE_rot from the
+    corrected velocities, PE and E_s from the evaluation)."""
+    energy = probe.energy
+    if step % schedule.sensor_every == 0:
+        dem3.store_energy3(state, at, bodies.mass, bodies.inertia, energy[2], energy[3],
+                           energy)
+    return dem3.record_step3(state, step, at, schedule, probe, outputs)
+
+
+@jit
+def _keep_rates3(carry, deriv, n, at):
+    """carry <- the evaluation's accelerations, angular accelerations and ledger rates."""
+    for k in range(3 * n):
+        carry[k] = deriv[at.velocity + k]
+        carry[3 * n + k] = deriv[at.omega + k]
+    for k in range(dem.N_LEDGER):
+        carry[6 * n + k] = deriv[at.ledger + k]
+
+
+@jit
+def integrate3(state, carry, step, contacts, bodies, options, sensing, schedule, reference,
+               outputs):
+    """Advance the 3D ``state`` by velocity Verlet (as :func:`verlet.integrate` in 2D)."""
+    n, at, probe, position = dem3.loop_start3(state, contacts, bodies, outputs)
+    n_slips = 3 * (contacts.pair_i.shape[0] + contacts.wall_of.shape[0])
+    deriv = np.zeros(at.total)
+    half_velocity = np.zeros(6 * n)
+    slip_before = np.zeros(n_slips)
+    deepest = 0.0
+    dt = schedule.dt
+    half = 0.5 * dt
+    if step == 0:
+        dem3.evaluate3(state, deriv, contacts, bodies, options, True, True, sensing, probe)
+        _keep_rates3(carry, deriv, n, at)
+        deepest = probe.worst[0]
+        status = _record3(state, 0, at, bodies, schedule, probe, outputs)
+        if status != dem.DONE:
+            return status, 0, deepest
+    while step < schedule.step_end:
+        if dem3.max_displacement_sq3(position, reference) > schedule.half_skin_sq:
+            return dem.REBUILD, step, deepest
+        kick_drift3(state, carry, half_velocity, n, dt, at)
+        midpoint_slip3(state, half_velocity, n, dt, at, contacts, bodies, options.exact_arm)
+        for k in range(dem.N_LEDGER):
+            state[at.ledger + k] += half * carry[6 * n + k]
+        for k in range(n_slips):
+            slip_before[k] = state[at.pair_slip + k]
+        sample = (step + 1) % schedule.sensor_every == 0
+        dem3.evaluate3(state, deriv, contacts, bodies, options, True, sample, sensing, probe)
+        correct3(state, deriv, carry, half_velocity, n, dt, at)
+        extra_dc, extra_wk = truncation_rates3(state, deriv, slip_before, at, contacts, bodies)
+        state[at.ledger + 2] += half * extra_dc
+        state[at.ledger + 3] += half * extra_wk
+        for k in range(dem.N_LEDGER):
+            state[at.ledger + k] += half * deriv[at.ledger + k]
+            carry[6 * n + k] = deriv[at.ledger + k]
+        step += 1
+        if sample:
+            deepest = max(deepest, probe.worst[0])
+        status = _record3(state, step, at, bodies, schedule, probe, outputs)
+        if status != dem.DONE:
+            return status, step, deepest
+    return dem.DONE, step, deepest
+
+
+# these kernels compile in dem3's and the law's: their caches must follow those files
+_jit.stamp_with_sources(globals(), dem3, law3, dem, law, plastic, _jit,
+                        sys.modules[__name__])
