@@ -29,8 +29,8 @@ from granchan.errors import ConfigError
 from granchan.model.overrides import parse_override  # noqa: F401  (re-exported)
 from granchan.model.resolve import resolve
 from granchan.model.schema import (  # noqa: F401  (re-exported: the schema is part of the config API)
-    DEFAULT_BEAD_MASS, GEOMETRY_KINDS, MATERIAL_FIELDS, SCHEMA, Key, _check, _show,
-    hex_packing_beads, hex_pattern_columns,
+    DEFAULT_BEAD_MASS, GEOMETRY_KINDS, LATTICE_KINDS_3D, MATERIAL_FIELDS, SCHEMA, Key, _check,
+    _show, hex_packing_beads, hex_pattern_columns,
 )
 
 
@@ -93,8 +93,10 @@ class Config:
         # values derived from other keys are left out, so that they are derived again
         if resolved["contact"].get("restitution") is not None:
             resolved["contact"].pop("axial_damping")  # from restitution
-        if resolved["geometry"]["kind"] in ("square", "hex-packing"):
-            resolved["geometry"].pop("beads", None)  # from rows and columns
+        if resolved["geometry"]["kind"] in ("square", "hex-packing", *LATTICE_KINDS_3D):
+            resolved["geometry"].pop("beads", None)  # from rows and columns, or cells
+        if resolved["geometry"].get("dimension") == 2:
+            resolved["geometry"].pop("dimension")  # the default: 2D configs' text as before
         for name, section in resolved.items():  # an empty array of tables is the default
             keys = SCHEMA.get(name, {})
             for key in [k for k, v in section.items()

@@ -37,6 +37,10 @@ and a striker of another material, radius, mass or direction: it moves along
 (cos a, sin a) on the line through the origin (the centre of the first
 column) and starts just touching the first bead in its way.
 
+With ``geometry.dimension = 3`` (granchan.model.geometry3): the 3D lattices
+``fcc``, ``hcp`` and ``sc``, ``particles`` with 3-vectors, and every other
+kind lifted to the plane z = 0.
+
 All neighbours start exactly touching (overlap 0).
 """
 
@@ -50,6 +54,7 @@ import numpy as np
 from granchan.model.config import Config
 from granchan.model.schema import hex_pattern_columns
 from granchan.model.contact import normal_compliance, shear_compliance
+from granchan.model.geometry3 import lattice3, lift_to_space, place_striker, striker_aim
 from granchan.model.particles import check_no_overlap, particles
 from granchan.errors import ConfigError
 
@@ -58,10 +63,10 @@ from granchan.errors import ConfigError
 class Packing:
     """Initial state of a simulation. Particle 0 is the striker.
 
-    position, velocity: (N, 2) [m, m/s]; omega: (N,) [rad/s];
-    radius, mass, inertia: (N,) [m, kg, kg m^2]; youngs_modulus,
-    poisson_ratio: (N,) [Pa, -]; wall_point, wall_normal: (W, 2) [m, unit,
-    pointing into the domain]; wall_normal_compliance = (1-nu^2)/E and
+    position, velocity: (N, D) [m, m/s], D = :attr:`dimension` (2 or 3); omega: (N,)
+    [rad/s] about z in 2D, (N, 3) in 3D; radius, mass, inertia: (N,) [m, kg, kg m^2];
+    youngs_modulus, poisson_ratio: (N,) [Pa, -]; wall_point, wall_normal: (W, D)
+    [m, unit, pointing into the domain]; wall_normal_compliance = (1-nu^2)/E and
     wall_shear_compliance = (2-nu)/G: (W,) [1/Pa], 0 for rigid walls;
     sensors: (S,) particle indices; material_index: (N,) index into
     material_names (granchan.model.materials); wall_passes_striker: (W,) bool, True
@@ -103,13 +108,20 @@ class Packing:
     def size(self) -> int:
         return len(self.radius)
 
+    @property
+    def dimension(self) -> int:
+        """2 (the plane) or 3 (space): the length of a position."""
+        return self.position.shape[1]
+
 
 def build_packing(config: Config) -> Packing:
     """The packing a config describes (see the module docstring)."""
-    kind = config.geometry.kind
+    kind, dimension = config.geometry.kind, config.geometry.dimension
     builders = {"chain": _chain, "hex-channel": _hex_channel, "particles": particles,
-                "hex-packing": _hex_packing, "square": _square}
+                "hex-packing": _hex_packing, "square": _square,
+                "fcc": lattice3, "hcp": lattice3, "sc": lattice3}
     position, velocity, omega, radius, mass, walls, auto_sensors = builders[kind](config)
+    space = position.shape[1]  # 3 for the 3D builders; the planar ones are lifted below
     material = config.material
     n = len(radius)
     youngs = np.full(n, material.youngs_modulus)
@@ -120,8 +132,8 @@ def build_packing(config: Config) -> Packing:
     if kind != "particles":
         position, velocity, radius, mass, youngs, poisson, material_index, material_names, \
             yield_pressure = _assign_materials(config, position, velocity, radius, mass, walls)
-    wall_point = np.array([w[0] for w in walls], dtype=float).reshape(-1, 2)
-    wall_normal = np.array([w[1] for w in walls], dtype=float).reshape(-1, 2)
+    wall_point = np.array([w[0] for w in walls], dtype=float).reshape(-1, space)
+    wall_normal = np.array([w[1] for w in walls], dtype=float).reshape(-1, space)
     if len(wall_normal):
         wall_normal /= np.linalg.norm(wall_normal, axis=1)[:, None]
     wall_nc = np.array([w[2] for w in walls], dtype=float)
@@ -143,7 +155,7 @@ def build_packing(config: Config) -> Packing:
         yield_pressure=yield_pressure, wall_yield_pressure=wall_yield,
     )
     check_no_overlap(packing, config)
-    return packing
+    return lift_to_space(packing) if dimension == 3 and space == 2 else packing
 
 
 def _material_wall(config: Config):
@@ -307,26 +319,6 @@ def _lattice(config: Config, beads: np.ndarray, walls: list, sensor_rows):
         walls, sensors
 
 
-def place_striker(aim: np.ndarray, direction: np.ndarray, striker_radius: float,
-                  centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    """Centre [m] of a striker moving along ``direction`` on the line through ``aim``,
-    placed back along that line until it just touches the first bead in its way.
-
-    centres: (B, 2) [m], radii: (B,) [m] of the beads. The centre is aim - s d
-    with s the largest root of |aim - s d - c_j| = R_s + R_j over the beads the
-    line passes within reach of.
-    """
-    offset = aim[None, :] - centres                       # (B, 2)
-    along = offset @ direction
-    reach = striker_radius + radii
-    disc = along**2 - np.einsum("ij,ij->i", offset, offset) + reach**2
-    hit = disc >= 0.0
-    if not hit.any():
-        raise ConfigError("striker: its line of motion misses every bead")
-    s = np.max(along[hit] + np.sqrt(disc[hit]))
-    return aim - s * direction
-
-
 def _assign_materials(config: Config, position, velocity, radius, mass, walls):
     """Per-particle materials: bead species, striker material/radius/mass/direction.
 
@@ -359,9 +351,10 @@ def _assign_materials(config: Config, position, velocity, radius, mass, walls):
     velocity = np.array(velocity, dtype=float)
     angle = math.radians(striker["angle_degrees"] or 0.0)
     if radius[0] != config.material.radius or angle != 0.0:
-        direction = np.array([math.cos(angle), math.sin(angle)])
-        position[0] = place_striker(np.zeros(2), direction, radius[0], position[1:],
-                                    radius[1:])
+        space = position.shape[1]  # a 3D lattice: aimed at its -x face's centre
+        direction = np.array([math.cos(angle), math.sin(angle), 0.0][:space])
+        aim = np.zeros(2) if space == 2 else striker_aim(position[1:])
+        position[0] = place_striker(aim, direction, radius[0], position[1:], radius[1:])
         velocity[0] = config.striker.velocity * direction
         for point, normal, *_ in walls:
             gap = (position[0] - np.asarray(point)) @ np.asarray(normal) \

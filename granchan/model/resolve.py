@@ -17,8 +17,9 @@ from typing import Any, Mapping
 
 from granchan.errors import ConfigError
 from granchan.model.overrides import apply_overrides, material_array
-from granchan.model.schema import (DEFAULT_BEAD_MASS, MATERIAL_FIELDS, SCHEMA, _check, _show,
-                                   hex_packing_beads, hex_pattern_columns)
+from granchan.model.schema import (BEADS_PER_CELL, DEFAULT_BEAD_MASS, LATTICE_KINDS_3D,
+                                   MATERIAL_FIELDS, SCHEMA, _check, _show, hex_packing_beads,
+                                   hex_pattern_columns)
 
 
 def resolve(raw: dict, source: str, overrides,
@@ -56,8 +57,9 @@ def resolve(raw: dict, source: str, overrides,
         for key, spec in keys.items():
             # a bad value from --set is blamed on --set, not on the file it overrides
             where = overridden.get((section, key), f"{source}: {section}.{key}")
-            if key in given:
-                value = _check(given[key], spec, where)
+            if key in given:  # vectors of [[geometry.particle]] take geometry.dimension
+                value = _check(given[key], spec, where,
+                               resolved.get("geometry", {}).get("dimension", 2))
             else:
                 value = spec.default(resolved) if callable(spec.default) else spec.default
                 if isinstance(value, list):
@@ -117,6 +119,18 @@ def _check_relations(resolved: dict, raw: dict, source: str) -> None:
         key = "rows" if "rows" in raw["geometry"] else "columns"
         raise ConfigError(f'{source}: geometry.{key}: only used with kind = "hex-packing", '
                           f'not "{kind}"')
+    if kind in LATTICE_KINDS_3D:
+        _check_lattice3(geometry, raw, source)
+    else:
+        for key in ("cells", "box_walls"):
+            if key in raw.get("geometry", {}):
+                raise ConfigError(f'{source}: geometry.{key}: only used with kind = "fcc", '
+                                  f'"hcp" or "sc", not "{kind}"')
+    pre = resolved["precompression"]
+    if geometry["dimension"] == 3 and any(pre[key] is not None for key in pre):
+        key = next(key for key in pre if pre[key] is not None)
+        raise ConfigError(f"{source}: precompression.{key}: precompression is 2D only for now; "
+                          "expected geometry.dimension = 2")
     if kind == "particles":
         _check_particles(resolved, raw, source)
     else:
@@ -172,7 +186,7 @@ def _check_particles(resolved: dict, raw: dict, source: str) -> None:
         normal = wall["normal"]
         if math.hypot(*normal) == 0.0:
             raise ConfigError(f"{source}: geometry.wall[{index}].normal: expected a "
-                              "non-zero vector, got [0, 0]")
+                              f"non-zero vector, got {[0] * len(normal)}")
         if wall["rigid"] and (wall["youngs_modulus"] is not None
                               or wall["poisson_ratio"] is not None
                               or wall["yield_pressure"] is not None):
@@ -201,6 +215,19 @@ def _check_hex_pattern(geometry: dict, source: str) -> None:
                 else f"units of a column of {columns[0]} and a column of {columns[1]}")
         raise ConfigError(f"{source}: geometry.beads: expected a multiple of {unit} for "
                           f'kind = "hex-channel" ({what}), got {geometry["beads"]}')
+
+
+def _check_lattice3(geometry: dict, raw: dict, source: str) -> None:
+    """kind = "fcc", "hcp", "sc": 3D only, sized by geometry.cells, not geometry.beads."""
+    kind = geometry["kind"]
+    if geometry["dimension"] != 3:
+        raise ConfigError(f'{source}: geometry.kind: "{kind}" is a 3D lattice; expected '
+                          f"geometry.dimension = 3, got {geometry['dimension']}")
+    if "beads" in raw.get("geometry", {}):
+        raise ConfigError(f'{source}: geometry.beads: not used with kind = "{kind}"; '
+                          "give geometry.cells = [nx, ny, nz]")
+    nx, ny, nz = geometry["cells"]
+    geometry["beads"] = BEADS_PER_CELL[kind] * nx * ny * nz
 
 
 SQUARE_DEFAULT_ROWS, SQUARE_DEFAULT_COLUMNS = 3, 12

@@ -10,12 +10,15 @@ the number of beads on ``geometry.kind``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
 from granchan.errors import ConfigError
 
-GEOMETRY_KINDS = ("chain", "hex-channel", "particles", "hex-packing", "square")
+GEOMETRY_KINDS = ("chain", "hex-channel", "particles", "hex-packing", "square", "fcc", "hcp",
+                  "sc")
+LATTICE_KINDS_3D = ("fcc", "hcp", "sc")  # geometry.dimension = 3 only (granchan.model.geometry3)
+BEADS_PER_CELL = {"fcc": 4, "hcp": 4, "sc": 1}  # beads of one unit cell of a 3D lattice
 
 
 # --------------------------------------------------------------------------
@@ -25,9 +28,13 @@ GEOMETRY_KINDS = ("chain", "hex-channel", "particles", "hex-packing", "square")
 class Key:
     """One config key: its type, default and range.
 
-    kind: "float", "int", "bool", "str", "int_list", "float_list" or "table_list"
-          ("table_list" is an array of tables checked against ``fields``).
+    kind: "float", "int", "bool", "str", "int_list", "float_list", "table_list"
+          ("table_list" is an array of tables checked against ``fields``) or "spin"
+          (a table field: a number about z in 2D, a list of 3 numbers in 3D).
     default: a value, a callable ``f(resolved_so_far) -> value``, or None (unset).
+    length: the number of items of a list, or "dimension" for a table field whose
+          length is geometry.dimension (a 2- or 3-vector; its list default is then
+          zeros of that length).
     """
 
     kind: str
@@ -37,7 +44,7 @@ class Key:
     exclusive_minimum: bool = False
     maximum: float | None = None
     fields: Mapping[str, "Key"] | None = None
-    length: int | None = None
+    length: int | str | None = None
     doc: str = ""
 
 
@@ -50,16 +57,17 @@ def _nonnegative(default=None, doc=""):
 
 
 PARTICLE_FIELDS = {
-    "position": Key("float_list", None, length=2, doc="[m] centre (x, y)"),
-    "velocity": Key("float_list", [0.0, 0.0], length=2, doc="[m/s]"),
-    "omega": Key("float", 0.0, doc="[rad/s] spin about z"),
+    "position": Key("float_list", None, length="dimension", doc="[m] centre (x, y) or (x, y, z)"),
+    "velocity": Key("float_list", [0.0, 0.0], length="dimension", doc="[m/s]"),
+    "omega": Key("spin", 0.0, doc="[rad/s] spin about z (2D) or (wx, wy, wz) (3D)"),
     "radius": _positive(None, "[m] default: material.radius"),
     "mass": _positive(None, "[kg] default: from the material"),
 }
 
 WALL_FIELDS = {
-    "point": Key("float_list", None, length=2, doc="[m] a point on the wall"),
-    "normal": Key("float_list", None, length=2, doc="points into the domain (towards the beads)"),
+    "point": Key("float_list", None, length="dimension", doc="[m] a point on the wall"),
+    "normal": Key("float_list", None, length="dimension",
+                  doc="points into the domain (towards the beads)"),
     "youngs_modulus": _positive(None, "[Pa] default: the beads' material"),
     "poisson_ratio": Key("float", None, minimum=-1.0, maximum=0.5, exclusive_minimum=True),
     "rigid": Key("bool", False, doc="an infinitely stiff wall"),
@@ -117,6 +125,11 @@ def hex_packing_beads(rows: int, columns: int) -> int:
     return columns * rows - (columns + 1) // 2
 
 
+def _lattice3(value):
+    """A default of the 3D lattice kinds' keys: ``value`` for them, unset otherwise."""
+    return lambda resolved: value if resolved["geometry"]["kind"] in LATTICE_KINDS_3D else None
+
+
 def _default_duration(resolved):
     # The 1D wave needs ~2.1 ms to cross 64 beads (MODEL.md); the channel 2 ms.
     return 2.5e-3 if resolved["geometry"]["kind"] == "chain" else 2e-3
@@ -137,6 +150,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "materials": {},
     "geometry": {
         "kind": Key("str", "hex-channel", choices=GEOMETRY_KINDS),
+        "dimension": Key("int", 2, choices=(2, 3),
+                         doc="2: the plane; 3: space (fcc, hcp, sc; 2D kinds lifted to z = 0)"),
+        "cells": Key("int_list", _lattice3([4, 4, 4]), minimum=1, length=3,
+                     doc="fcc, hcp, sc: unit cells [nx, ny, nz] along x, y, z"),
+        "box_walls": Key("bool", _lattice3(False),
+                         doc="fcc, hcp, sc: walls on the +x, -y, +y, -z, +z faces"),
         "pattern": Key("str", lambda r: "1-2-1" if r["geometry"]["kind"] == "hex-channel"
                        else None, doc='hex-channel: column pattern "p-q-p" (q = p +- 1)'),
         "beads": Key("int", _default_beads, minimum=1,
@@ -231,8 +250,22 @@ def _show(value) -> str:
     return repr(value)
 
 
-def _check(value, spec: Key, where: str):
+def _check(value, spec: Key, where: str, dimension: int = 2):
+    """``value`` checked against ``spec`` (ConfigError naming ``where`` if it fails);
+    ``dimension``: geometry.dimension, the length of "dimension" vectors and spins."""
     kind = spec.kind
+    if kind == "spin":  # a rate about z in the plane, a vector in space
+        if dimension == 3 and not isinstance(value, list):
+            raise ConfigError(f"{where}: expected 3 numbers [wx, wy, wz] (geometry.dimension "
+                              f"= 3), got {_show(value)}")
+        spec = Key("float") if dimension == 2 else Key("float_list", length="dimension")
+        return _check(value, spec, where, dimension)
+    if spec.length == "dimension":
+        if isinstance(value, list) and len(value) != dimension:
+            hint = (" (geometry.dimension = 3)" if dimension == 3 else
+                    " (3 numbers need geometry.dimension = 3)" if len(value) == 3 else "")
+            raise ConfigError(f"{where}: expected {dimension} numbers, got {len(value)}{hint}")
+        spec = replace(spec, length=dimension)
     if kind == "float":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{where}: expected a number, got {_show(value)}")
@@ -244,6 +277,9 @@ def _check(value, spec: Key, where: str):
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{where}: expected a whole number, got {_show(value)}")
+        if spec.choices and value not in spec.choices:
+            options = ", ".join(str(c) for c in spec.choices)
+            raise ConfigError(f"{where}: expected one of {options}, got {value}")
         _check_range(value, spec, where)
         return value
     if kind == "bool":
@@ -286,14 +322,24 @@ def _check(value, spec: Key, where: str):
             checked = {}
             for key, sub in spec.fields.items():
                 if key in table:
-                    checked[key] = _check(table[key], sub, f"{here}.{key}")
+                    checked[key] = _check(table[key], sub, f"{here}.{key}", dimension)
                 elif sub.default is None and key in ("position", "point", "normal"):
                     raise ConfigError(f"{here}.{key}: missing; expected {sub.doc or 'a value'}")
                 else:
-                    checked[key] = list(sub.default) if isinstance(sub.default, list) else sub.default
+                    checked[key] = _field_default(sub, dimension)
             tables.append(checked)
         return tables
     raise AssertionError(f"unknown key kind {kind}")
+
+
+def _field_default(spec: Key, dimension: int):
+    """The default of a table field: zeros of the dimension's length for a vector or a
+    3D spin, a copy of a list, else the default itself."""
+    if spec.length == "dimension" and isinstance(spec.default, list):
+        return [0.0] * dimension
+    if spec.kind == "spin" and dimension == 3:
+        return [float(spec.default)] * 3
+    return list(spec.default) if isinstance(spec.default, list) else spec.default
 
 
 def _check_range(value, spec: Key, where: str) -> None:
