@@ -190,6 +190,14 @@ def test_a_larger_striker_of_another_material_touches_the_first_bead():
     assert packing.material_names == ("stainless-steel", "default")
 
 
+def test_a_striker_at_an_angle_moves_in_the_x_y_plane_and_just_touches():
+    packing = lattice("sc", (4, 5, 5), extra="[striker]\nangle_degrees = 20.0")
+    direction = np.array([math.cos(math.radians(20.0)), math.sin(math.radians(20.0)), 0.0])
+    assert np.allclose(packing.velocity[0], 0.55 * direction, rtol=1e-15, atol=0)
+    gap = np.linalg.norm(packing.position[1:] - packing.position[0], axis=1) - 2 * R
+    assert abs(gap.min()) < 1e-12 * R and packing.position[0, 2] == 4 * R  # z: the centre
+
+
 # --------------------------------------------------------------------------
 # The plane lifted into space; dimension 2 unchanged
 # --------------------------------------------------------------------------
