@@ -21,8 +21,6 @@ def test_the_papers_configs_are_shipped():
 def test_config_runs(path):
     config = load_config(path)
     assert load_config(text=config.toml).resolved == config.resolved
-    if path.stem == "fcc-impact":  # 3D: run by tests of the 3D kernel
-        pytest.skip("3D: run by tests of the 3D kernel")
     result = simulate(config.with_overrides(["solver.duration=2e-5"]))
     assert result.complete, result.message
     assert result.closure_error < 1e-6

@@ -131,6 +131,9 @@ def _check_relations(resolved: dict, raw: dict, source: str) -> None:
         key = next(key for key in pre if pre[key] is not None)
         raise ConfigError(f"{source}: precompression.{key}: precompression is 2D only for now; "
                           "expected geometry.dimension = 2")
+    if geometry["dimension"] == 3 and resolved.get("output", {}).get("contacts"):
+        raise ConfigError(f"{source}: output.contacts: contact recording is 2D only for now; "
+                          "expected false with geometry.dimension = 3")
     if kind == "particles":
         _check_particles(resolved, raw, source)
     else:
