@@ -12,7 +12,8 @@ SI units), so a notebook can call them as well:
   several runs overlay, each with its own colour and line style, the legend
   naming the run and the overrides that tell it from the others;
 - ``map``: a space-time map along the chain or channel, one row per bead
-  (ordered by initial x; the striker left out) against time, the picture of a
+  (ordered by initial x; the striker left out; a 3D run: the beads along the
+  struck line, its sensors) against time, the picture of a
   travelling solitary wave; one panel per run, on a logarithmic colour scale
   spanning ``MAP_DECADES`` decades below the largest value (less is drawn in
   the lowest colour), so the weak front far down the chain shows.
@@ -180,6 +181,8 @@ def bead_speed_map(run) -> tuple[np.ndarray, np.ndarray, str]:
 def force_map(runs: Mapping, quantity: str = "force") -> FigureResult:
     """Beads (one row each, ordered by initial x) x time, coloured on a log scale by the
     largest normal contact force on each (``quantity="force"``) or by its speed ("speed").
+    A 3D run's map has the beads along the struck line only (its sensors: the whole
+    crystal's rows would interleave beads far from the line).
 
     The striker (particle 0) is left out: its row would only show the impact. The
     colour scale spans MAP_DECADES decades below the panel's largest value.
@@ -203,6 +206,9 @@ def force_map(runs: Mapping, quantity: str = "force") -> FigureResult:
                               else bead_speed_map(run))
         x0 = np.asarray(run.position)[0, :, 0]
         beads = np.arange(1, len(x0)) if len(x0) > 1 else np.arange(len(x0))
+        along_line = _on_struck_line(run)
+        if along_line:  # 3D: the beads along the struck line, not the whole crystal
+            beads = np.asarray(run.packing.sensors, dtype=np.int64)
         order = beads[np.argsort(x0[beads], kind="stable")]
         shown = values[:, order]
         vmax = float(shown.max(initial=0.0)) or 1.0
@@ -220,13 +226,20 @@ def force_map(runs: Mapping, quantity: str = "force") -> FigureResult:
         fig.colorbar(mesh, ax=ax, label=bar_label, pad=0.01)
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_ylim(0.5, len(order) + 0.5)
-        ax.set_ylabel("Bead (1 = first by initial x)")
+        ax.set_ylabel("Bead on the struck line\n(1 = first by initial x)" if along_line
+                      else "Bead (1 = first by initial x)")
         ax.set_title(label, loc="left")
     axes[-1].set_xlabel("Time [ms]")
     _title(fig, runs, "Space-time map: " + ("largest normal contact force on each bead"
                                              if quantity == "force" else "bead speed")
            + f" (log scale, {MAP_DECADES:g} decades)")
     return FigureResult("map", fig, data)
+
+
+def _on_struck_line(run) -> bool:
+    """Whether the map of ``run`` shows only the beads along the struck line: a 3D run with
+    sensors (sensors.beads = "auto" picks that line: docs/geometries.md, "3D")."""
+    return np.asarray(run.position).shape[-1] == 3 and len(run.packing.sensors) > 0
 
 
 def matplotlib_colormap(name: str):
