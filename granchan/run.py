@@ -72,7 +72,14 @@ class Run:
     extras: dict = field(default_factory=dict)   # integrator, threads
     contacts: ContactFrames | None = None        # output.contacts (granchan.io.contacts)
     path: Path | None = None
+    orientation: np.ndarray | None = None        # (T, N, 4) unit quaternions (w, x, y, z), 3D
+
     _attrs: dict | None = field(default=None, repr=False)
+
+    @property
+    def dimension(self) -> int:
+        """2 or 3: the number of coordinates of a position."""
+        return self.position.shape[-1]
 
     @property
     def complete(self) -> bool:

@@ -57,11 +57,15 @@ def packing_of(config: Config) -> Packing:
     return precompress(build_packing(config), config)
 
 
-def export_deck(config: Config, folder: str | Path) -> Deck:
-    """Write the LAMMPS deck of ``config`` into ``folder``; returns what was written."""
+def export_deck(config: Config, folder: str | Path, packing: Packing | None = None) -> Deck:
+    """Write the LAMMPS deck of ``config`` into ``folder``; returns what was written.
+
+    packing: the one to write (default :func:`packing_of` the config); 2D or 3D
+    (geometry.dimension), as its positions' shape says.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    packing = packing_of(config)
+    packing = packing if packing is not None else packing_of(config)
     types, materials = deck.material_types(packing)
     box = deck.simulation_box(packing, config)
     data = deck.write_data(folder / deck.DATA, packing, types, len(materials), box)
@@ -143,7 +147,9 @@ def read_lammps_output(config: Config, folder: str | Path,
                                           folder / deck.SENSING_DUMP)
     else:
         sensor_force = np.zeros((len(sample_steps), 0))
-    position, velocity, omega = read_states(folder / deck.STATE_DUMP, packing.size, state_steps)
+    dimension = deck.dimension_of(packing)
+    position, velocity, omega = read_states(folder / deck.STATE_DUMP, packing.size, state_steps,
+                                            dimension)
     kinetic, rotation = read_energy(folder / deck.ENERGY_FILE, sample_steps, packing)
     energy = {term: np.full(len(sample_steps), np.nan) for term in ENERGY_TERMS}
     energy["translational_kinetic"], energy["rotational_kinetic"] = kinetic, rotation
@@ -152,21 +158,25 @@ def read_lammps_output(config: Config, folder: str | Path,
     return Run(
         config=config, packing=packing, dt=solver.dt, duration=total * solver.dt, steps=total,
         time=state_steps * solver.dt, position=position, velocity=velocity,
-        angle=np.full(omega.shape, np.nan), omega=omega,
+        angle=np.full(position.shape[:2], np.nan), omega=omega,
+        # LAMMPS's spheres carry no orientation
+        orientation=np.full((*position.shape[:2], 4), np.nan) if dimension == 3 else None,
         sensor_time=sample_steps * solver.dt, sensor_force=sensor_force, energy=energy,
         initial_energy=float(initial),
         extras={"integrator": "verlet", "threads": 1})
 
 
 def lammps_experiment(config: Config, folder: str | Path, *, run: bool = False,
-                      ranks: int = 1, timeout: float | None = None):
-    """Export the deck; with ``run``, run it and write ``folder/lammps.h5``.
+                      ranks: int = 1, timeout: float | None = None,
+                      packing: Packing | None = None):
+    """Export the deck (of ``packing``, default the config's); with ``run``, run it and
+    write ``folder/lammps.h5``.
 
     Returns (deck, run-file path or None, LAMMPS loop time [s] or None).
     """
     if ranks < 1:
         raise InputError(f"--np: expected a number of MPI ranks >= 1, got {ranks}")
-    written = export_deck(config, folder)
+    written = export_deck(config, folder, packing)
     if not run:
         return written, None, None
     executable = find_lammps()

@@ -240,9 +240,16 @@ def sensing_beads(packing: Packing) -> np.ndarray:
     return np.unique(np.concatenate([sensors, *[np.asarray(n, np.int64) for n in near]]))
 
 
+def dimension_of(packing: Packing) -> int:
+    """2 or 3: the coordinates of a position (geometry.dimension)."""
+    return int(np.asarray(packing.position).shape[1])
+
+
 def simulation_box(packing: Packing, config: Config) -> np.ndarray:
-    """[[xlo, xhi], [ylo, yhi]]: the packing, the walls' points and a margin of travel."""
-    points = np.vstack([packing.position, packing.wall_point.reshape(-1, 2)])
+    """[[xlo, xhi], [ylo, yhi]] (and [zlo, zhi] in 3D): the packing, the walls' points and
+    a margin of travel."""
+    dim = dimension_of(packing)
+    points = np.vstack([packing.position, packing.wall_point.reshape(-1, dim)])
     speed = float(np.abs(packing.velocity).max()) if packing.size else 0.0
     margin = 4.0 * float(packing.radius.max()) + 2.0 * speed * config.solver.duration
     return np.array([points.min(axis=0) - margin, points.max(axis=0) + margin]).T
@@ -253,9 +260,13 @@ def write_data(path: Path, packing: Packing, types: np.ndarray, n_types: int,
     """``data.granchan``: atoms (id type diameter density x y z) and velocities.
 
     LAMMPS sets a sphere's mass to 4/3 pi r^3 density, in 2D too; the density
-    written is the one that gives the packing's mass.
+    written is the one that gives the packing's mass. In 2D z = 0 in a slab of
+    -0.5 .. 0.5 m and the spin is about z; in 3D the box's z extent, z and the
+    spin's three components come from the packing.
     """
     density = packing.mass / (4.0 / 3.0 * math.pi * packing.radius**3)
+    if dimension_of(packing) == 3:
+        return _write_data3(path, packing, types, n_types, box, density)
     lines = ["granchan packing (granchan lammps)", "", f"{packing.size} atoms",
              f"{n_types} atom types", "",
              f"{num(box[0, 0])} {num(box[0, 1])} xlo xhi",
@@ -272,10 +283,49 @@ def write_data(path: Path, packing: Packing, types: np.ndarray, n_types: int,
     return write_text(path, "\n".join(lines) + "\n")
 
 
+def _write_data3(path, packing, types, n_types, box, density) -> Path:
+    lines = ["granchan packing (granchan lammps)", "", f"{packing.size} atoms",
+             f"{n_types} atom types", ""]
+    lines += [f"{num(box[k, 0])} {num(box[k, 1])} {axis}lo {axis}hi"
+              for k, axis in enumerate("xyz")]
+    lines += ["", "Atoms # sphere", ""]
+    for p in range(packing.size):
+        x, y, z = packing.position[p]
+        lines.append(f"{p + 1} {types[p]} {num(2.0 * packing.radius[p])} {num(density[p])} "
+                     f"{num(x)} {num(y)} {num(z)}")
+    lines += ["", "Velocities", ""]
+    for p in range(packing.size):
+        values = " ".join(num(v) for v in (*packing.velocity[p], *packing.omega[p]))
+        lines.append(f"{p + 1} {values}")
+    return write_text(path, "\n".join(lines) + "\n")
+
+
 def _ids(particles) -> list[str]:
     """LAMMPS atom ids (1-based) of 0-based particles, 100 to a line."""
     ids = [str(int(p) + 1) for p in particles]
     return [" ".join(ids[k:k + 100]) for k in range(0, len(ids), 100)]
+
+
+def wall_place(point, normal, w: int) -> tuple[str, str]:
+    """(the words that place wall ``w`` in its fix, the region command or "").
+
+    A wall along an axis is ``fix wall/gran``'s xplane / yplane / zplane (the
+    side the normal points to open); any other a plane region (``fix
+    wall/gran/region``), in 2D with z = 0 and no z component.
+    """
+    point, normal = np.asarray(point, float), np.asarray(normal, float)
+    for k, axis in enumerate("xyz"[:len(point)]):
+        others = np.delete(normal, k)
+        if abs(normal[k]) == 1.0 and np.all(others == 0.0):
+            place = f"{axis}plane {num(point[k])} NULL" if normal[k] > 0 \
+                else f"{axis}plane NULL {num(point[k])}"
+            return place, ""
+    if len(point) == 2:
+        (px, py), (nx, ny) = point, normal
+        return f"region wall{w}", (f"region wall{w} plane {num(px)} {num(py)} 0.0 {num(nx)} "
+                                   f"{num(ny)} 0.0 side in")
+    words = " ".join(num(v) for v in (*point, *normal))
+    return f"region wall{w}", f"region wall{w} plane {words} side in"
 
 
 def _wall_lines(config: Config, packing: Packing, types: np.ndarray, materials) -> list[str]:
@@ -288,16 +338,10 @@ def _wall_lines(config: Config, packing: Packing, types: np.ndarray, materials) 
         lines += [f"group type{t}_beads subtract type{t} striker"
                   for t in range(1, len(materials) + 1)]
     for w in range(len(packing.wall_point)):
-        (px, py), (nx, ny) = packing.wall_point[w], packing.wall_normal[w]
-        if abs(ny) == 0.0 and abs(nx) == 1.0:
-            where = f"xplane {num(px)} NULL" if nx > 0 else f"xplane NULL {num(px)}"
-        elif abs(nx) == 0.0 and abs(ny) == 1.0:
-            where = f"yplane {num(py)} NULL" if ny > 0 else f"yplane NULL {num(py)}"
-        else:
-            lines.append(f"region wall{w} plane {num(px)} {num(py)} 0.0 {num(nx)} {num(ny)} "
-                         "0.0 side in")
-            where = f"region wall{w}"
-        style = "wall/gran" if where.startswith(("xplane", "yplane")) else "wall/gran/region"
+        where, region = wall_place(packing.wall_point[w], packing.wall_normal[w], w)
+        if region:
+            lines.append(region)
+        style = "wall/gran/region" if region else "wall/gran"
         for t, material in enumerate(materials, start=1):
             stop = passes is not None and passes[w]
             if stop and np.all(np.flatnonzero(types == t) == 0):
@@ -321,8 +365,14 @@ def deck_text(config: Config, packing: Packing, types: np.ndarray, materials) ->
     header = [f"# granchan lammps: {config.name} ({config.source})",
               "# granchan's model in LAMMPS (docs/lammps.md). Where it cannot be exact:"]
     header += [f"#  - {note}" for note in model_differences(config, packing)]
+    three = dimension_of(packing) == 3
+    if three:
+        header.append("#  - 3D: LAMMPS tracks no orientation (the run's orientation and angle "
+                      "are NaN).")
+    # 2D: a slab periodic in z, motion held in the plane (enforce2d); 3D: shrink-wrapped
     lines = header + [
-        "units si", "dimension 2", "boundary m m p", "atom_style sphere", "atom_modify map array",
+        "units si", f"dimension {3 if three else 2}", f"boundary m m {'m' if three else 'p'}",
+        "atom_style sphere", "atom_modify map array",
         "comm_modify vel yes", "newton on", f"read_data {DATA}",
         f"neighbor {num(skin)} bin", "neigh_modify delay 0 every 1 check yes",
         "pair_style hybrid/overlay granular granular" if split else "pair_style granular"]
@@ -333,14 +383,15 @@ def deck_text(config: Config, packing: Packing, types: np.ndarray, materials) ->
                 style = f"granular {k} " if split else ""
                 lines.append(f"pair_coeff {a + 1} {b + 1} {style}{words}")
     lines += _wall_lines(config, packing, types, materials)
-    lines += ["fix integrate all nve/sphere", "fix plane all enforce2d",
-              f"timestep {num(solver.dt)}",
+    state = "id x y z vx vy vz omegax omegay omegaz" if three else "id x y vx vy omegaz"
+    lines += ["fix integrate all nve/sphere"] + ([] if three else ["fix plane all enforce2d"])
+    lines += [f"timestep {num(solver.dt)}",
               "compute kinetic all ke", "compute rotation all erotate/sphere",
               "variable kinetic equal c_kinetic", "variable rotation equal c_rotation",
               f'fix energy all print {solver.sensor_every} "$(step) ${{kinetic}} ${{rotation}}" '
               f"file {ENERGY_FILE} screen no "
               'title "# step translational_kinetic rotational_kinetic"',
-              f"dump state all custom {solver.output_every} {STATE_DUMP} id x y vx vy omegaz",
+              f"dump state all custom {solver.output_every} {STATE_DUMP} {state}",
               "dump_modify state sort id format float %.17g"]
     sensing = sensing_beads(packing)
     if sensing.size:
@@ -352,7 +403,7 @@ def deck_text(config: Config, packing: Packing, types: np.ndarray, materials) ->
                   "dump_modify sensors format float %.17g"]
         if split:
             lines += [f"dump sensing sensing custom {solver.sensor_every} {SENSING_DUMP} "
-                      "id x y vx vy omegaz", "dump_modify sensing sort id format float %.17g"]
+                      f"{state}", "dump_modify sensing sort id format float %.17g"]
     lines += ["thermo 10000", f"run {steps}"]
     if split:
         # LAMMPS 2021: each granular instance of the hybrid makes a placeholder fix of one

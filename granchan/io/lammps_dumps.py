@@ -7,7 +7,8 @@
   single(), svector[0]). The
   sensor reading is granchan's (docs/model.md): the mean of the magnitudes of
   the summed x-forces from the beads initially ahead and behind.
-- ``state.dump`` (dump custom, every output_every steps): id x y vx vy omegaz.
+- ``state.dump`` (dump custom, every output_every steps): id x y vx vy omegaz;
+  in 3D id x y z vx vy vz omegax omegay omegaz (the sensing dump alike).
 - ``energy.txt`` (fix print): step, translational and rotational kinetic energy.
 """
 
@@ -57,6 +58,8 @@ def dashpot_x_force(i, j, state, packing: Packing, dashpot) -> np.ndarray:
     """
     types, kn_table, damping, xgammat = dashpot
     si, sj = state[i], state[j]
+    if si.shape[1] == 9:
+        return _dashpot_x_force3(i, j, si, sj, packing, types, kn_table, damping, xgammat)
     dx, dy = si[:, 0] - sj[:, 0], si[:, 1] - sj[:, 1]
     r = np.hypot(dx, dy)
     nx, ny = dx / r, dy / r
@@ -78,6 +81,29 @@ def dashpot_x_force(i, j, state, packing: Packing, dashpot) -> np.ndarray:
         return np.where(slip > 0.0, -capped / slip * tx, 0.0)
 
 
+def _dashpot_x_force3(i, j, si, sj, packing, types, kn_table, damping, xgammat):
+    """dashpot_x_force of 3D states (x, y, z, vx, vy, vz, omegax, omegay, omegaz): pair
+    granular's relative tangential velocity v_t - n (n . v) + n x (R_i w_i + R_j w_j)."""
+    delta = si[:, 0:3] - sj[:, 0:3]
+    r = np.linalg.norm(delta, axis=1)
+    n = delta / r[:, None]
+    v = si[:, 3:6] - sj[:, 3:6]
+    ri, rj = packing.radius[i], packing.radius[j]
+    mi, mj = packing.mass[i], packing.mass[j]
+    rate = np.sum(v * n, axis=1)
+    spin = ri[:, None] * si[:, 6:9] + rj[:, None] * sj[:, 6:9]
+    slip_velocity = v - n * rate[:, None] + np.cross(n, spin)
+    overlap = ri + rj - r
+    kn = kn_table[types[i], types[j]]
+    contact_radius = np.sqrt(np.maximum(overlap, 0.0) * ri * rj / (ri + rj))
+    prefactor = damping * np.sqrt(mi * mj / (mi + mj) * kn * contact_radius)
+    normal = np.maximum(kn * overlap * contact_radius - prefactor * rate, 0.0)
+    slip = np.linalg.norm(slip_velocity, axis=1)
+    capped = np.minimum(1e12 * normal, xgammat * prefactor * slip)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(slip > 0.0, -capped / slip * slip_velocity[:, 0], 0.0)
+
+
 def read_sensor_forces(path: Path, packing: Packing, steps: np.ndarray,
                        dashpot=None, sensing_path: Path | None = None) -> np.ndarray:
     """(Ts, S) [N] sensor readings at ``steps`` from the sensor dump (and, for a split
@@ -90,7 +116,8 @@ def read_sensor_forces(path: Path, packing: Packing, steps: np.ndarray,
     front = np.zeros((len(steps), sensors.size))
     back = np.zeros_like(front)
     seen = np.zeros(len(steps), bool)
-    states = _sensing_states(sensing_path, packing.size) if dashpot is not None else None
+    states = _sensing_states(sensing_path, packing.size, packing.position.shape[1]) \
+        if dashpot is not None else None
     for step, rows, columns in _frames(path, "ITEM: NUMBER OF ENTRIES"):
         if step not in row_of:
             continue
@@ -119,36 +146,40 @@ def read_sensor_forces(path: Path, packing: Packing, steps: np.ndarray,
     return 0.5 * (np.abs(front) + np.abs(back))
 
 
-def _sensing_states(path: Path, n: int) -> dict:
-    """{step: (N, 5) array of x, y, vx, vy, omega by particle (NaN where not dumped)}."""
+def _sensing_states(path: Path, n: int, dimension: int = 2) -> dict:
+    """{step: (N, 5) array of x, y, vx, vy, omega by particle (NaN where not dumped)};
+    in 3D (N, 9): x, y, z, vx, vy, vz, omegax, omegay, omegaz."""
+    width = 9 if dimension == 3 else 5
     states = {}
     for step, rows, _ in _frames(path, "ITEM: NUMBER OF ATOMS"):
-        table = _table(rows, 6)
-        state = np.full((n, 5), np.nan)
+        table = _table(rows, width + 1)
+        state = np.full((n, width), np.nan)
         state[table[:, 0].astype(np.int64) - 1] = table[:, 1:]
         states[step] = state
     return states
 
 
-def read_states(path: Path, n: int, steps: np.ndarray):
-    """position (T, N, 2), velocity (T, N, 2), omega (T, N) at ``steps`` from the state dump."""
-    position = np.zeros((len(steps), n, 2))
+def read_states(path: Path, n: int, steps: np.ndarray, dimension: int = 2):
+    """position (T, N, 2), velocity (T, N, 2), omega (T, N) at ``steps`` from the state dump;
+    in 3D (dimension 3) position, velocity and omega (T, N, 3)."""
+    d = 3 if dimension == 3 else 2
+    position = np.zeros((len(steps), n, d))
     velocity = np.zeros_like(position)
-    omega = np.zeros((len(steps), n))
+    omega = np.zeros((len(steps), n, 3)) if d == 3 else np.zeros((len(steps), n))
     row_of = {int(s): r for r, s in enumerate(steps)}
     seen = np.zeros(len(steps), bool)
     for step, rows, _ in _frames(path, "ITEM: NUMBER OF ATOMS"):
         if step not in row_of:
             continue
-        table = _table(rows, 6)
+        table = _table(rows, 1 + 3 * d if d == 3 else 6)
         if table.shape[0] != n:
             raise InputError(f"{path}: step {step}: {table.shape[0]} atoms, expected {n}")
         order = table[:, 0].astype(np.int64) - 1
         r = row_of[step]
         seen[r] = True
-        position[r, order] = table[:, 1:3]
-        velocity[r, order] = table[:, 3:5]
-        omega[r, order] = table[:, 5]
+        position[r, order] = table[:, 1:1 + d]
+        velocity[r, order] = table[:, 1 + d:1 + 2 * d]
+        omega[r, order] = table[:, 1 + 2 * d:] if d == 3 else table[:, 5]
     if not seen.all():
         raise InputError(f"{path}: no frame for step {int(steps[~seen][0])}")
     return position, velocity, omega
@@ -166,7 +197,8 @@ def read_energy(path: Path, steps: np.ndarray, packing: Packing) -> tuple[np.nda
         raise InputError(f"{path}: no such LAMMPS energy file") from None
     values = {int(s): (k, r) for s, k, r in table}
     initial = (0.5 * np.sum(packing.mass * np.sum(packing.velocity**2, axis=1)),
-               0.5 * np.sum(packing.inertia * packing.omega**2))
+               0.5 * np.sum(packing.inertia * np.reshape(packing.omega**2,
+                                                         (packing.size, -1)).sum(axis=1)))
     values.setdefault(0, initial)
     missing = [int(s) for s in steps if int(s) not in values]
     if missing:

@@ -9,6 +9,15 @@ point a particle, with 2D positions (GeometryType "XY", z = 0) and the point
 attributes radius, mass, material (index into the /particles material_names
 attribute), velocity_x, velocity_y, omega (the spin about z) and angle (those
 the run saved: output.fields).
+
+A 3D run file (/state/position (T, N, 3)) gets GeometryType "XYZ", the
+vector attributes velocity and omega (3 components), the scalar angle and
+the 4-component orientation quaternion (w, x, y, z; AttributeType "Matrix",
+N x 4), and, beside the temporal collection, a static grid ``walls``: each
+wall a quadrilateral in its plane covering the run's bounding box plus a
+diameter (granchan.io.vtk.quad_corners), with the cell attributes wall (its
+index) and normal (into the domain), inline (the run file holds only the
+planes).
 :func:`write_xdmf` is what :func:`granchan.io.runfile.write_run` calls after
 each run; it reads the run file with h5py only (no import of the run-file
 module, so the two do not import each other).
@@ -21,9 +30,11 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import h5py
+import numpy as np
 
 from granchan.errors import InputError
 from granchan.io.atomic import write_text
+from granchan.io.vtk import quad_corners
 
 
 def write_xdmf(run_path: str | Path, output: str | Path | None = None) -> Path:
@@ -43,6 +54,8 @@ def write_xdmf(run_path: str | Path, output: str | Path | None = None) -> Path:
             if name not in f:
                 raise InputError(f"{run_path}: not a complete granchan run file: missing /{name}")
         times = f["time"][()]
+        if f["state/position"].shape[-1] == 3:
+            return write_text(path, _xdmf3(f, run_path, path))
         steps, n, _ = f["state/position"].shape
         present = {name for name in ("velocity", "omega", "angle", "material_index")
                    if f"state/{name}" in f or f"particles/{name}" in f}
@@ -125,3 +138,99 @@ def _slab(parent, name, start, count, result):
 
 def _attribute_element(grid, name):
     return ET.SubElement(grid, "Attribute", Name=name)  # Scalar, Center Node: the defaults
+
+
+# --------------------------------------------------------------------------
+# 3D run files
+# --------------------------------------------------------------------------
+VECTORS3 = {"velocity": 3, "omega": 3, "orientation": 4}  # state field -> components
+
+
+def _xdmf3(f, run_path: Path, path: Path) -> str:
+    """The sidecar text of an open 3D run file ``f`` (the module docstring)."""
+    times = f["time"][()]
+    steps, n, _ = f["state/position"].shape
+    present = [name for name in ("velocity", "omega", "angle", "orientation")
+               if f"state/{name}" in f]
+    href = os.path.relpath(run_path.resolve(), path.resolve().parent).replace(os.sep, "/")
+    root = ET.Element("Xdmf", Version="3.0")
+    domain = ET.SubElement(root, "Domain")
+    _heavy(domain, href, "/state/position", (steps, n, 3), "position")
+    for name in present:
+        tail = (VECTORS3[name],) if name in VECTORS3 else ()
+        _heavy(domain, href, f"/state/{name}", (steps, n, *tail), name)
+    constant = [("radius", "/particles/radius", "Float"), ("mass", "/particles/mass", "Float")]
+    if "particles/material_index" in f:
+        constant.append(("material", "/particles/material_index", "Int"))
+    for name, dataset, number in constant:
+        _heavy(domain, href, dataset, (n,), name, number)
+    ET.SubElement(domain, "Topology", Name="points", TopologyType="Polyvertex",
+                  NumberOfElements=str(n), NodesPerElement="1")
+    series = ET.SubElement(domain, "Grid", Name="particles", GridType="Collection",
+                           CollectionType="Temporal")
+    frame = ET.tostring(_frame3(series, "@T@", "@TIME@", n, constant, present),
+                        encoding="unicode")
+    frames = "".join(frame.replace("@TIME@", repr(float(time))).replace("@T@", str(t))
+                     for t, time in enumerate(times[:steps]))
+    _walls3(domain, f)
+    text = ET.tostring(root, encoding="unicode").replace(frame, frames)
+    return '<?xml version="1.0" ?>\n' + text + "\n"
+
+
+def _frame3(series, t, time, n, constant, present):
+    grid = ET.SubElement(series, "Grid", Name=f"state_{t}")
+    ET.SubElement(grid, "Time", Value=time)
+    ET.SubElement(grid, "Topology", Reference="/Xdmf/Domain/Topology[1]")
+    geometry = ET.SubElement(grid, "Geometry", GeometryType="XYZ")
+    _slab(geometry, "position", (t, 0, 0), (1, n, 3), (n, 3))
+    for name, _, _ in constant:
+        _reference(_attribute_element(grid, name), name)
+    for name in present:
+        if name in VECTORS3:
+            k = VECTORS3[name]
+            kind = "Vector" if k == 3 else "Matrix"
+            attribute = ET.SubElement(grid, "Attribute", Name=name, AttributeType=kind)
+            _slab(attribute, name, (t, 0, 0), (1, n, k), (n, k))
+        else:
+            _slab(_attribute_element(grid, name), name, (t, 0), (1, n), (n,))
+    return grid
+
+
+def _walls3(domain, f) -> None:
+    """The static grid of the walls' quads (none without walls)."""
+    if "walls/point" not in f or len(f["walls/point"]) == 0:
+        return
+    wall_point = np.asarray(f["walls/point"][()], float).reshape(-1, 3)
+    wall_normal = np.asarray(f["walls/normal"][()], float).reshape(-1, 3)
+    position = f["state/position"]
+    low, high = np.full(3, np.inf), np.full(3, -np.inf)
+    for t in range(position.shape[0]):  # frame by frame: the states may not fit in memory
+        frame = position[t]
+        low, high = np.minimum(low, frame.min(axis=0)), np.maximum(high, frame.max(axis=0))
+    if not np.all(np.isfinite(low)):
+        frame = np.asarray(f["particles/initial_position"][()] if "particles/initial_position"
+                           in f else np.zeros((1, 3)), float).reshape(-1, 3)
+        low, high = frame.min(axis=0), frame.max(axis=0)
+    box = np.array([[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1])
+                    for z in (low[2], high[2])])
+    margin = 2.0 * float(np.max(f["particles/radius"][()], initial=0.0))
+    corners = quad_corners(wall_point, wall_normal, box, margin)
+    count = len(wall_point)
+    grid = ET.SubElement(domain, "Grid", Name="walls")
+    topology = ET.SubElement(grid, "Topology", TopologyType="Quadrilateral",
+                             NumberOfElements=str(count), NodesPerElement="4")
+    _inline(topology, np.arange(4 * count).reshape(count, 4), "Int")
+    _inline(ET.SubElement(grid, "Geometry", GeometryType="XYZ"), corners, "Float")
+    _inline(ET.SubElement(grid, "Attribute", Name="wall", Center="Cell"), np.arange(count),
+            "Int")
+    _inline(ET.SubElement(grid, "Attribute", Name="normal", AttributeType="Vector",
+                          Center="Cell"), wall_normal, "Float")
+
+
+def _inline(parent, values, number_type) -> None:
+    """An XML DataItem holding ``values`` as text (17 significant digits)."""
+    values = np.asarray(values)
+    item = ET.SubElement(parent, "DataItem", Dimensions=_dims(values.shape),
+                         NumberType=number_type, Precision="8", Format="XML")
+    item.text = " ".join(str(int(v)) if number_type == "Int" else repr(float(v))
+                         for v in values.ravel())
