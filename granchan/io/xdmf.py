@@ -12,8 +12,9 @@ the run saved: output.fields).
 
 A 3D run file (/state/position (T, N, 3)) gets GeometryType "XYZ", the
 vector attributes velocity and omega (3 components), the scalar angle and
-the 4-component orientation quaternion (w, x, y, z; AttributeType "Matrix",
-N x 4), and, beside the temporal collection, a static grid ``walls``: each
+the orientation quaternion as four scalars orientation_w, orientation_x,
+orientation_y, orientation_z (VTK's XDMF reader reads an N x 4 "Matrix" as
+one tuple of 4N values), and, beside the temporal collection, a static grid ``walls``: each
 wall a quadrilateral in its plane covering the run's bounding box plus a
 diameter (granchan.io.vtk.quad_corners), with the cell attributes wall (its
 index) and normal (into the domain), inline (the run file holds only the
@@ -186,11 +187,13 @@ def _frame3(series, t, time, n, constant, present):
     for name, _, _ in constant:
         _reference(_attribute_element(grid, name), name)
     for name in present:
-        if name in VECTORS3:
-            k = VECTORS3[name]
-            kind = "Vector" if k == 3 else "Matrix"
-            attribute = ET.SubElement(grid, "Attribute", Name=name, AttributeType=kind)
-            _slab(attribute, name, (t, 0, 0), (1, n, k), (n, k))
+        if name == "orientation":  # four scalars (the module docstring)
+            for k, part in enumerate("wxyz"):
+                _slab(_attribute_element(grid, f"orientation_{part}"), name, (t, 0, k),
+                      (1, n, 1), (n,))
+        elif name in VECTORS3:
+            attribute = ET.SubElement(grid, "Attribute", Name=name, AttributeType="Vector")
+            _slab(attribute, name, (t, 0, 0), (1, n, 3), (n, 3))
         else:
             _slab(_attribute_element(grid, name), name, (t, 0), (1, n), (n,))
     return grid
