@@ -28,6 +28,14 @@ vertex cells; ``contact`` is 1 on a line, 0 on a vertex), and the
 same frames in LAMMPS's ``dump local`` layout, ``ITEM: ENTRIES index id1 id2
 fn ft overlap`` (ids as in the atom dump), which OVITO loads as bonds.
 
+3D runs (positions (T, N, 3)): xdmf with GeometryType "XYZ", vector velocity
+and omega, the orientation quaternion as orientation_w .. orientation_z and
+the walls as quads (:mod:`granchan.io.xdmf`); ``lammps-dump`` columns ``id
+type x y z vx vy vz radius omegax omegay omegaz mass quatw quati quatj
+quatk`` (OVITO's Orientation); ``csv`` :data:`CSV3_COLUMNS`; ``vtk`` 3D
+points, omega (3) and orientation (4) arrays, walls as quads
+(:mod:`granchan.io.vtk`). :func:`export_trajectory` writes a Run in memory.
+
 Units are SI throughout: m, m/s, rad, rad/s, kg; time in s (LAMMPS TIMESTEP is
 the RK4 step number).
 """

@@ -265,37 +265,24 @@ def write_data(path: Path, packing: Packing, types: np.ndarray, n_types: int,
     spin's three components come from the packing.
     """
     density = packing.mass / (4.0 / 3.0 * math.pi * packing.radius**3)
-    if dimension_of(packing) == 3:
-        return _write_data3(path, packing, types, n_types, box, density)
+    three = dimension_of(packing) == 3
+    z_box = f"{num(box[2, 0])} {num(box[2, 1])}" if three else "-0.5 0.5"
     lines = ["granchan packing (granchan lammps)", "", f"{packing.size} atoms",
              f"{n_types} atom types", "",
              f"{num(box[0, 0])} {num(box[0, 1])} xlo xhi",
              f"{num(box[1, 0])} {num(box[1, 1])} ylo yhi",
-             "-0.5 0.5 zlo zhi", "", "Atoms # sphere", ""]
+             f"{z_box} zlo zhi", "", "Atoms # sphere", ""]
     for p in range(packing.size):
-        x, y = packing.position[p]
+        x, y, *z = packing.position[p]
         lines.append(f"{p + 1} {types[p]} {num(2.0 * packing.radius[p])} {num(density[p])} "
-                     f"{num(x)} {num(y)} 0.0")
+                     f"{num(x)} {num(y)} {num(z[0]) if three else '0.0'}")
     lines += ["", "Velocities", ""]
     for p in range(packing.size):
-        vx, vy = packing.velocity[p]
-        lines.append(f"{p + 1} {num(vx)} {num(vy)} 0.0 0.0 0.0 {num(packing.omega[p])}")
-    return write_text(path, "\n".join(lines) + "\n")
-
-
-def _write_data3(path, packing, types, n_types, box, density) -> Path:
-    lines = ["granchan packing (granchan lammps)", "", f"{packing.size} atoms",
-             f"{n_types} atom types", ""]
-    lines += [f"{num(box[k, 0])} {num(box[k, 1])} {axis}lo {axis}hi"
-              for k, axis in enumerate("xyz")]
-    lines += ["", "Atoms # sphere", ""]
-    for p in range(packing.size):
-        x, y, z = packing.position[p]
-        lines.append(f"{p + 1} {types[p]} {num(2.0 * packing.radius[p])} {num(density[p])} "
-                     f"{num(x)} {num(y)} {num(z)}")
-    lines += ["", "Velocities", ""]
-    for p in range(packing.size):
-        values = " ".join(num(v) for v in (*packing.velocity[p], *packing.omega[p]))
+        if three:
+            values = " ".join(num(v) for v in (*packing.velocity[p], *packing.omega[p]))
+        else:
+            vx, vy = packing.velocity[p]
+            values = f"{num(vx)} {num(vy)} 0.0 0.0 0.0 {num(packing.omega[p])}"
         lines.append(f"{p + 1} {values}")
     return write_text(path, "\n".join(lines) + "\n")
 
@@ -320,11 +307,8 @@ def wall_place(point, normal, w: int) -> tuple[str, str]:
             place = f"{axis}plane {num(point[k])} NULL" if normal[k] > 0 \
                 else f"{axis}plane NULL {num(point[k])}"
             return place, ""
-    if len(point) == 2:
-        (px, py), (nx, ny) = point, normal
-        return f"region wall{w}", (f"region wall{w} plane {num(px)} {num(py)} 0.0 {num(nx)} "
-                                   f"{num(ny)} 0.0 side in")
-    words = " ".join(num(v) for v in (*point, *normal))
+    pad = [0.0] * (3 - len(point))
+    words = " ".join(num(v) for v in (*point, *pad, *normal, *pad))
     return f"region wall{w}", f"region wall{w} plane {words} side in"
 
 
