@@ -103,7 +103,8 @@ normal = [-0.6, -0.8]
     assert box.shape == (3, 2)
     assert np.all(box[:, 0] < packing.position.min(axis=0))
     assert np.all(box[:, 1] > packing.position.max(axis=0))
-    atoms = np.array([_numbers(line) for line in data[data.index("Atoms # sphere") + 2:][:packing.size]])
+    first = data.index("Atoms # sphere") + 2
+    atoms = np.array([_numbers(line) for line in data[first:first + packing.size]])
     np.testing.assert_array_equal(atoms[:, 4:7], packing.position)
     velocities = np.array([_numbers(line) for line in data[data.index("Velocities") + 2:]])
     np.testing.assert_array_equal(velocities[:, 1:4], packing.velocity)
