@@ -84,7 +84,8 @@ def run3():
 
 def test_run_dimension_and_orientation(run3):
     assert run3.dimension == 3 and run3.orientation.shape == (3, 4, 4)
-    flat = replace(run3, position=run3.position[..., :2], orientation=None)
+    flat = replace(run3, position=run3.position[..., :2], orientation=None,
+                   packing=replace(run3.packing, position=run3.packing.position[:, :2]))
     assert flat.dimension == 2
 
 

@@ -243,3 +243,30 @@ def test_glancing_split_law_sensor_reads_as_in_2d(tmp_path):
     spin = lammps.omega @ QUARTER_TURN
     assert np.abs(flat.omega[-1]).max() > 1.0              # the contact set them spinning
     np.testing.assert_allclose(spin[..., 2], flat.omega, rtol=0, atol=1e-9)
+
+
+@ROTATIONS
+@needs_lammps
+def test_granchans_3d_kernel_agrees_with_lammps_in_3d(tmp_path, rotation):
+    """The spinning wall impact in 3D, both codes: granchan's 3D kernel (issue 24's other
+    room; skipped where it is not there yet) and the 3D deck, to test_lammps.py's
+    tolerances for 2D."""
+    pytest.importorskip("granchan.kernels.dem3", reason="granchan's 3D kernel not merged")
+    overrides = ["contact.rotational_damping=0.06375"]
+    config, packing, deck = _deck(tmp_path, _wall((0.0, 1.0)), rotation, overrides)
+    run_deck(deck.folder)
+    lammps = read_lammps_output(config, deck.folder, packing)
+    granchan = simulate(config, packing=packing)
+    assert granchan.position.shape == lammps.position.shape
+    normal, dt = rotation[:, 1], config.solver.dt
+    mass = packing.mass[0]
+    force = {name: mass * np.diff(run.velocity[:, 0] @ normal) / dt
+             for name, run in (("lammps", lammps), ("granchan", granchan))}
+    assert force["lammps"].max() == pytest.approx(force["granchan"].max(), rel=1e-4)
+    overlap = {name: 9.525e-3 - (run.position[:, 0] - packing.wall_point[0]) @ normal
+               for name, run in (("lammps", lammps), ("granchan", granchan))}
+    assert _contact_time(granchan.time, overlap["lammps"]) == pytest.approx(
+        _contact_time(granchan.time, overlap["granchan"]), rel=1e-4)
+    axis = rotation[:, 2]
+    assert abs(granchan.omega[-1, 0] @ axis - 20.0) > 1.0
+    assert lammps.omega[-1, 0] @ axis == pytest.approx(granchan.omega[-1, 0] @ axis, rel=1e-3)
