@@ -14,6 +14,9 @@ runs of S steps after a one-step set-up, (t_S - t_1)/((S - 1) N). LAMMPS
 kernel issue's (Hertz + Mindlin + walls, no damping, dt = 1e-7 s):
 ``--dt 1e-7 --set contact.axial_damping=0 --set contact.rotational_damping=0``.
 
+``--lattice fcc``: the same on a 3D FCC crystal (``geometry.dimension = 3``,
+c x c x c conventional cells, 4 c^3 beads about N; issue 24's 1e5-bead check).
+
 --check: the issue's "Done when" for large packings: a hex packing of
 --check-beads beads (rows = 100) run long enough for the wave to pass the
 fifth sensor, by LAMMPS on 2 ranks and by granchan's Verlet (1 thread) at
@@ -43,7 +46,14 @@ STEPS = {1e4: 200, 1e5: 40, 1e6: 20}
 NO_STATES = 1000  # output_every = NO_STATES x steps: only the initial state is saved
 
 
-def packing_text(n: float, dt: float, integrator: str = "verlet", threads: int = 1) -> str:
+def packing_text(n: float, dt: float, integrator: str = "verlet", threads: int = 1,
+                 lattice: str = "hex") -> str:
+    solver = (f'[solver]\ndt = {dt!r}\nintegrator = "{integrator}"\nthreads = {threads}\n'
+              "sensor_every = 10\n")
+    if lattice == "fcc":  # 3D: c x c x c conventional cells of 4 beads, 4 c^3 ~ n
+        cells = max(1, round((n / 4) ** (1 / 3)))
+        return (f'[geometry]\nkind = "fcc"\ndimension = 3\ncells = [{cells}, {cells}, '
+                f'{cells}]\n' + solver)
     rows = 100 if n >= 1e5 else math.ceil(math.sqrt(n))
     columns = math.ceil((n + rows / 2) / rows)
     return (f'[geometry]\nkind = "hex-packing"\nrows = {rows}\ncolumns = {columns}\n'
@@ -52,9 +62,9 @@ def packing_text(n: float, dt: float, integrator: str = "verlet", threads: int =
 
 
 def granchan_cost(n: float, integrator: str, threads: int, steps: int, dt: float = 5e-8,
-                  extra: tuple = ()) -> float:
+                  extra: tuple = (), lattice: str = "hex") -> float:
     """[ns] per bead per step (extra: KEY=VALUE overrides)."""
-    text = packing_text(n, dt, integrator, threads)
+    text = packing_text(n, dt, integrator, threads, lattice)
     config = load_config(text=text, overrides=[*extra, f"solver.duration={steps * dt!r}",
                                                f"solver.output_every={NO_STATES * steps}"])
     one = config.with_overrides({"solver.duration": dt, "solver.output_every": 1})
@@ -71,9 +81,9 @@ def granchan_cost(n: float, integrator: str, threads: int, steps: int, dt: float
 
 
 def lammps_cost(n: float, ranks: int, steps: int, folder: Path, dt: float = 5e-8,
-                extra: tuple = ()) -> float:
+                extra: tuple = (), lattice: str = "hex") -> float:
     """[ns] per bead per step (LAMMPS's loop time)."""
-    config = load_config(text=packing_text(n, dt),
+    config = load_config(text=packing_text(n, dt, lattice=lattice),
                          overrides=[*extra, f"solver.duration={steps * dt!r}",
                                     f"solver.output_every={NO_STATES * steps}"])
     deck, _, loop_time = lammps_experiment(config, folder, run=True, ranks=ranks)
@@ -141,12 +151,16 @@ def main():
     parser.add_argument("--dt", type=float, default=5e-8, help="[s] time step of the cost runs")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="config override of the cost runs (repeatable)")
+    parser.add_argument("--lattice", choices=("hex", "fcc"), default="hex",
+                        help="the cost runs' packing: 2D hex packing, or a 3D FCC crystal "
+                        "(geometry.dimension = 3, about N beads in c x c x c cells)")
     args = parser.parse_args()
-    cost = dict(dt=args.dt, extra=tuple(args.set))
+    cost = dict(dt=args.dt, extra=tuple(args.set), lattice=args.lattice)
     with tempfile.TemporaryDirectory(prefix="granchan-lammps-") as tmp:
         tmp = Path(tmp)
         if not args.skip_costs:
-            print(f"ns per bead per step (hex packings, dt = {args.dt:g} s, sensor_every = 10"
+            print(f"ns per bead per step ({args.lattice} packings, dt = {args.dt:g} s, "
+                  "sensor_every = 10"
                   + "".join(f", {o}" for o in args.set) + ")")
             print("beads     steps      RK4   Verlet  LAMMPS 1r  LAMMPS 2r")
             for size in (float(s) for s in args.sizes.split(",")):

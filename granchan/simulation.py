@@ -212,12 +212,12 @@ class _Stepper:
     def __call__(self, state, step, contacts, bodies, options, sensing, schedule, reference,
                  outputs):
         if self.dimension == 3:
-            from granchan.kernels import dem3, verlet3
+            from granchan.kernels import rk4_3, verlet3
 
             if self.integrator == "verlet":
                 return verlet3.integrate3(state, self.carry, step, contacts, bodies, options,
                                           sensing, schedule, reference, outputs)
-            return dem3.integrate3(state, step, contacts, bodies, options, sensing, schedule,
+            return rk4_3.integrate3(state, step, contacts, bodies, options, sensing, schedule,
                                    reference, outputs)
         if self.integrator == "verlet":
             return verlet.integrate(state, self.carry, step, contacts, bodies, options, sensing,
@@ -231,9 +231,9 @@ def kernels_cold(integrator: str, dimension: int = 2) -> bool:
     runs: no machine code for it in this process and none in Numba's on-disk cache (no
     index, or one that the sources' content stamp makes stale: kernels/_jit.py)."""
     if dimension == 3:
-        from granchan.kernels import dem3, verlet3
+        from granchan.kernels import rk4_3, verlet3
 
-        kernel = verlet3.integrate3 if integrator == "verlet" else dem3.integrate3
+        kernel = verlet3.integrate3 if integrator == "verlet" else rk4_3.integrate3
     else:
         kernel = verlet.integrate if integrator == "verlet" else rk4.integrate
     if kernel.overloads:

@@ -248,10 +248,8 @@ def test_glancing_split_law_sensor_reads_as_in_2d(tmp_path):
 @ROTATIONS
 @needs_lammps
 def test_granchans_3d_kernel_agrees_with_lammps_in_3d(tmp_path, rotation):
-    """The spinning wall impact in 3D, both codes: granchan's 3D kernel (issue 24's other
-    room; skipped where it is not there yet) and the 3D deck, to test_lammps.py's
-    tolerances for 2D."""
-    pytest.importorskip("granchan.kernels.dem3", reason="granchan's 3D kernel not merged")
+    """The spinning wall impact in 3D, both codes: granchan's 3D kernel and the 3D deck,
+    to test_lammps.py's tolerances for 2D."""
     overrides = ["contact.rotational_damping=0.06375"]
     config, packing, deck = _deck(tmp_path, _wall((0.0, 1.0)), rotation, overrides)
     run_deck(deck.folder)
@@ -274,8 +272,7 @@ def test_granchans_3d_kernel_agrees_with_lammps_in_3d(tmp_path, rotation):
 
 @needs_lammps
 def test_fcc_impact_with_box_walls_agrees_with_granchan(tmp_path):
-    """configs/fcc-impact.toml (issue 24's 3D lattice; skipped where it is not there yet)
-    with its five box walls (yplane and zplane walls, an x wall behind): the full model,
+    """configs/fcc-impact.toml with its five box walls (yplane and zplane walls, an x wall behind): the full model,
     257 beads, sensor peaks within 5e-3 (measured 1.8e-3 at most, 4e-4 the median: the
     2D split-law differences, docs/lammps.md, over many more contacts)."""
     from pathlib import Path
@@ -284,8 +281,6 @@ def test_fcc_impact_with_box_walls_agrees_with_granchan(tmp_path):
     from granchan.io.runfile import read_run
 
     path = Path(__file__).resolve().parents[1] / "configs" / "fcc-impact.toml"
-    if not path.exists():
-        pytest.skip("configs/fcc-impact.toml (3D geometries) not merged")
     config = load_config(path, overrides=["geometry.box_walls=true"])
     _, written, _ = lammps_experiment(config, tmp_path, run=True)
     lammps, granchan = read_run(written), simulate(config)
@@ -295,3 +290,59 @@ def test_fcc_impact_with_box_walls_agrees_with_granchan(tmp_path):
     peaks_l, peaks_g = lammps.sensor_force.max(axis=0), granchan.sensor_force.max(axis=0)
     assert peaks_g[0] > 100.0
     np.testing.assert_allclose(peaks_l, peaks_g, rtol=5e-3)
+
+
+def _unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+def _cluster_text():
+    """A striker spinning about x, y and z meets a cluster of three touching beads, each
+    spinning about its own axis; friction, normal and tangential damping; no walls."""
+    d = 2 * 9.525e-3
+    first = 1.0005 * d * _unit([1.0, 0.3, 0.2])
+    beads = [(np.zeros(3), [0.6, 0.05, -0.03], [30.0, -20.0, 40.0]),
+             (first, [0.0, 0.0, 0.0], [-15.0, 10.0, 25.0]),
+             (first + d * _unit([0.5, -0.8, 0.3]), [0.0, 0.0, 0.0], [-10.0, 25.0, 5.0]),
+             (first + d * _unit([0.4, 0.2, -0.9]), [0.0, 0.0, 0.0], [20.0, 0.0, -30.0])]
+    text = '[geometry]\nkind = "particles"\ndimension = 3\n'
+    for position, velocity, omega in beads:
+        text += (f"[[geometry.particle]]\nposition = {[float(x) for x in position]}\n"
+                 f"velocity = {velocity}\nomega = {omega}\n")
+    return text + """
+[sensors]
+beads = []
+[contact]
+friction = 0.3
+axial_damping = 6.313e-3
+rotational_damping = 6.375e-2
+[solver]
+integrator = "verlet"
+duration = 1.5e-4
+output_every = 50
+"""
+
+
+@needs_lammps
+def test_an_oblique_cluster_impact_agrees_with_lammps_in_3d(tmp_path):
+    """Issue 24's LAMMPS 3D test: an oblique impact on a small cluster with spins about
+    x, y and z (pair_style granular, hertz/material-equivalent hertz, damping tsuji,
+    tangential mindlin; the 3D deck of granchan lammps), final velocities within 1e-3
+    and spins within 1e-2 of the largest."""
+    from granchan.io.lammps import lammps_experiment
+    from granchan.io.runfile import read_run
+
+    config = load_config(text=_cluster_text(), name="cluster")
+    _, written, _ = lammps_experiment(config, tmp_path, run=True)
+    lammps, granchan = read_run(written), simulate(config)
+    assert "dimension 3" in (tmp_path / lammps_deck.DECK).read_text()
+    assert granchan.energy["friction_loss"][-1] > 0.0  # contacts slid
+    moved = granchan.velocity[-1, 1:]
+    assert np.all(np.linalg.norm(moved, axis=1) > 0.01)  # every bead of the cluster was hit
+    speed = np.abs(granchan.velocity[-1]).max()
+    spin = np.abs(granchan.omega[-1]).max()
+    assert np.abs(lammps.velocity[-1] - granchan.velocity[-1]).max() <= 1e-3 * speed
+    assert np.abs(lammps.omega[-1] - granchan.omega[-1]).max() <= 1e-2 * spin
+    # the spins changed by far more than the tolerance: the tangential law is tested
+    assert np.abs(granchan.omega[-1] - granchan.omega[0]).max() > 0.1 * spin

@@ -1,4 +1,4 @@
-"""3D: the state layout, the force evaluation, the bookkeeping and the RK4 loop.
+"""3D: the state layout and the force evaluation (RK4: rk4_3.py; Verlet: verlet3.py).
 
 ``geometry.dimension = 3``. The state is the 2D one (:mod:`granchan.kernels.dem`)
 with its blocks made 3-vectors, and the angle made a unit quaternion:
@@ -20,12 +20,26 @@ orientation does not enter its dynamics. Sensors read x-forces as in 2D.
 
 import math
 import sys
+from collections import namedtuple
 
 import numpy as np
 
-from granchan.kernels import _jit, dem, law, law3, plastic
+from granchan.kernels import _jit, dem, law, law3, plastic, record3
 from granchan.kernels._jit import jit
-from granchan.kernels.dem import DONE, REBUILD, HERTZ_COLUMNS, FRICTION_LOSS, N_LEDGER
+from granchan.kernels.dem import HERTZ_COLUMNS, FRICTION_LOSS, N_LEDGER
+
+
+# Velocity Verlet's part of an evaluation (kernels/verlet3.py), fused into its pair and
+# wall loops: on (bool); dt [s]; half_velocity (6N,) v_h, w_h; changed (P + Q + 1,) int64,
+# changed[0] the count, then the contacts (pair c, wall contact P + q) whose xi the
+# truncation changed; before (3 (P + Q),) their xi before it, by contact
+Midstep = namedtuple("Midstep", ["on", "dt", "half_velocity", "changed", "before"])
+
+
+@jit
+def no_midstep():
+    """The :data:`Midstep` of an RK4 evaluation (off)."""
+    return Midstep(False, 0.0, np.zeros(0), np.zeros(1, np.int64), np.zeros(0))
 
 
 @jit
@@ -54,10 +68,17 @@ def loop_start3(state, contacts, bodies, outputs):
 
 
 @jit
-def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing, probe):
+def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing, probe,
+              midstep):
     """Derivative ``deriv`` of the 3D ``state``; optionally truncate and sample (as
-    :func:`granchan.kernels.dem.evaluate`; ``truncate`` also normalises the orientations
-    and projects each xi onto its tangent plane)."""
+    :func:`granchan.kernels.dem.evaluate`; ``truncate`` also projects each xi onto its
+    tangent plane). The orientations' rates are left 0: :func:`orientation_rates`.
+
+    ``midstep`` (:data:`Midstep`; RK4: :func:`no_midstep`): with ``on``, first
+    xi += dt xi'(mid-step) for each contact touching at ``state``'s positions
+    (velocity Verlet's step 2: kernels/verlet3.py; a contact apart there is reset
+    to 0 whatever its mid-step rate), and list the contacts the truncation changes.
+    """
     # (One function past 80 lines on purpose, as dem.evaluate: helpers taking
     # arrays count references on every call.)
     pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef = contacts
@@ -65,31 +86,21 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
     coulomb_total, exact_arm = options
     sensor_slot, x0, _ = sensing
     front, back, energy, worst = probe
+    mid_on, mid_dt, half_velocity, changed, before = midstep
+    mid_half = 0.5 * mid_dt
     n = radius.shape[0]
+    n_pairs = pair_i.shape[0]
     plastic = pair_coef.shape[1] > HERTZ_COLUMNS
-    at = layout3(n, pair_i.shape[0], wall_of.shape[0], plastic)
+    at = layout3(n, n_pairs, wall_of.shape[0], plastic)
     pos, vel, quat, om, led = at.position, at.velocity, at.angle, at.omega, at.ledger
     for k in range(3 * n):
         deriv[pos + k] = state[vel + k]
         deriv[vel + k] = 0.0
-    for p in range(n):
-        q = quat + 4 * p
-        if truncate:
-            size = math.sqrt(state[q] ** 2 + state[q + 1] ** 2 + state[q + 2] ** 2
-                             + state[q + 3] ** 2)
-            for a in range(4):
-                state[q + a] /= size
-        wx = state[om + 3 * p]
-        wy = state[om + 3 * p + 1]
-        wz = state[om + 3 * p + 2]
-        qw, qx, qy, qz = state[q], state[q + 1], state[q + 2], state[q + 3]
-        # q' = 1/2 (0, w) q = 1/2 (-w.v, qw w + w x v)
-        deriv[q] = -0.5 * (wx * qx + wy * qy + wz * qz)
-        deriv[q + 1] = 0.5 * (qw * wx + wy * qz - wz * qy)
-        deriv[q + 2] = 0.5 * (qw * wy + wz * qx - wx * qz)
-        deriv[q + 3] = 0.5 * (qw * wz + wx * qy - wy * qx)
-        for a in range(3):
-            deriv[om + 3 * p + a] = 0.0
+    for k in range(3 * n):
+        deriv[om + k] = 0.0
+    if not mid_on:  # (the orientations' rates: orientation_rates, RK4 only)
+        for k in range(4 * n):
+            deriv[quat + k] = 0.0
     rate_dn = 0.0
     rate_dt = 0.0
     rate_dc = 0.0
@@ -116,19 +127,49 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
         reach = radius[i] + radius[j]
         dist_sq = dx * dx + dy * dy + dz * dz
         if dist_sq >= reach * reach:
-            if truncate:
+            if truncate and (state[slot] != 0.0 or state[slot + 1] != 0.0
+                             or state[slot + 2] != 0.0):
                 for a in range(3):
                     state[slot + a] = 0.0
-                if plastic:
-                    state[held] = 0.0
-            for a in range(3):
-                deriv[slot + a] = 0.0
+            if plastic and truncate and state[held] != 0.0:
+                state[held] = 0.0
+            if not mid_on:  # (Verlet reads the slip rates of truncated contacts only)
+                for a in range(3):
+                    deriv[slot + a] = 0.0
             continue
         dist = math.sqrt(dist_sq)
         overlap = reach - dist
         inverse = 1.0 / dist
         arm_i = radius[i] - 0.5 * overlap if exact_arm else radius[i]
         arm_j = radius[j] - 0.5 * overlap if exact_arm else radius[j]
+        xi_x = state[slot]
+        xi_y = state[slot + 1]
+        xi_z = state[slot + 2]
+        if mid_on and pair_coef[c, 1] > 0.0:
+            # mid-step positions (s_n + s_n+1)/2 = s_n+1 - dt/2 v_h, velocities v_h, w_h
+            mx = dx - mid_half * (half_velocity[3 * j] - half_velocity[3 * i])
+            my = dy - mid_half * (half_velocity[3 * j + 1] - half_velocity[3 * i + 1])
+            mz = dz - mid_half * (half_velocity[3 * j + 2] - half_velocity[3 * i + 2])
+            mid_sq = mx * mx + my * my + mz * mz
+            if mid_sq < reach * reach:  # (apart at mid-step: no slip)
+                mid_dist = math.sqrt(mid_sq)
+                mid_inverse = 1.0 / mid_dist
+                mid_overlap = reach - mid_dist
+                mid_i = radius[i] - 0.5 * mid_overlap if exact_arm else radius[i]
+                mid_j = radius[j] - 0.5 * mid_overlap if exact_arm else radius[j]
+                w = 3 * n
+                r_x, r_y, r_z = law3.slip_rate3(
+                    mx * mid_inverse, my * mid_inverse, mz * mid_inverse, mid_inverse,
+                    half_velocity[3 * i] - half_velocity[3 * j],
+                    half_velocity[3 * i + 1] - half_velocity[3 * j + 1],
+                    half_velocity[3 * i + 2] - half_velocity[3 * j + 2],
+                    mid_i * half_velocity[w + 3 * i] + mid_j * half_velocity[w + 3 * j],
+                    mid_i * half_velocity[w + 3 * i + 1] + mid_j * half_velocity[w + 3 * j + 1],
+                    mid_i * half_velocity[w + 3 * i + 2] + mid_j * half_velocity[w + 3 * j + 2],
+                    xi_x, xi_y, xi_z)
+                xi_x += mid_dt * r_x
+                xi_y += mid_dt * r_y
+                xi_z += mid_dt * r_z
         fx, fy, fz, tx, ty, tz, sx, sy, sz, r_x, r_y, r_z, booked, r_dn, r_dt, r_dc, r_wk, \
             pe, es, history, r_pl = law3.contact_law3(
                 overlap, inverse, dx * inverse, dy * inverse, dz * inverse,
@@ -138,13 +179,14 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
                 arm_i * state[om + 3 * i] + arm_j * state[om + 3 * j],
                 arm_i * state[om + 3 * i + 1] + arm_j * state[om + 3 * j + 1],
                 arm_i * state[om + 3 * i + 2] + arm_j * state[om + 3 * j + 2],
-                state[slot], state[slot + 1], state[slot + 2],
-                state[held] if plastic else 0.0,
+                xi_x, xi_y, xi_z, state[held] if plastic else 0.0,
                 pair_coef[c, 0], pair_coef[c, 1], pair_coef[c, 2], pair_coef[c, 3],
                 pair_coef[c, 4], pair_coef[c, 5] if plastic else math.inf,
                 pair_coef[c, 6] if plastic else 0.0, pair_coef[c, 7] if plastic else 0.0,
                 pair_coef[c, 8] if plastic else 0.0, coulomb_total, truncate)
-        if truncate:
+        if mid_on and (sx != xi_x or sy != xi_y or sz != xi_z):
+            _note_change(changed, before, c, xi_x, xi_y, xi_z)
+        if truncate or mid_on:
             state[slot] = sx
             state[slot + 1] = sy
             state[slot + 2] = sz
@@ -194,28 +236,51 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
             * wall_normal[w, 1] + (z - wall_point[w, 2]) * wall_normal[w, 2]
         overlap = radius[i] - dist
         if overlap <= 0.0:
-            if truncate:
+            if truncate and (state[slot] != 0.0 or state[slot + 1] != 0.0
+                             or state[slot + 2] != 0.0):
                 for a in range(3):
                     state[slot + a] = 0.0
-                if plastic:
-                    state[held] = 0.0
-            for a in range(3):
-                deriv[slot + a] = 0.0
+            if plastic and truncate and state[held] != 0.0:
+                state[held] = 0.0
+            if not mid_on:  # (Verlet reads the slip rates of truncated contacts only)
+                for a in range(3):
+                    deriv[slot + a] = 0.0
             continue
         arm = radius[i] - 0.5 * overlap if exact_arm else radius[i]
+        xi_x = state[slot]
+        xi_y = state[slot + 1]
+        xi_z = state[slot + 2]
+        if mid_on and wall_coef[q, 1] > 0.0:
+            mid_dist = dist - mid_half * (half_velocity[3 * i] * wall_normal[w, 0]
+                                          + half_velocity[3 * i + 1] * wall_normal[w, 1]
+                                          + half_velocity[3 * i + 2] * wall_normal[w, 2])
+            mid_overlap = radius[i] - mid_dist
+            if mid_overlap > 0.0:
+                mid_arm = radius[i] - 0.5 * mid_overlap if exact_arm else radius[i]
+                spin = 3 * n + 3 * i
+                r_x, r_y, r_z = law3.slip_rate3(
+                    -wall_normal[w, 0], -wall_normal[w, 1], -wall_normal[w, 2], 0.0,
+                    half_velocity[3 * i], half_velocity[3 * i + 1], half_velocity[3 * i + 2],
+                    mid_arm * half_velocity[spin], mid_arm * half_velocity[spin + 1],
+                    mid_arm * half_velocity[spin + 2], xi_x, xi_y, xi_z)
+                xi_x += mid_dt * r_x
+                xi_y += mid_dt * r_y
+                xi_z += mid_dt * r_z
         # n from the centre towards the wall: minus the inward normal; j is the wall
         fx, fy, fz, tx, ty, tz, sx, sy, sz, r_x, r_y, r_z, booked, r_dn, r_dt, r_dc, r_wk, \
             pe, es, history, r_pl = law3.contact_law3(
                 overlap, 0.0, -wall_normal[w, 0], -wall_normal[w, 1], -wall_normal[w, 2],
                 state[vel + 3 * i], state[vel + 3 * i + 1], state[vel + 3 * i + 2],
                 arm * state[om + 3 * i], arm * state[om + 3 * i + 1],
-                arm * state[om + 3 * i + 2], state[slot], state[slot + 1], state[slot + 2],
+                arm * state[om + 3 * i + 2], xi_x, xi_y, xi_z,
                 state[held] if plastic else 0.0,
                 wall_coef[q, 0], wall_coef[q, 1], wall_coef[q, 2], wall_coef[q, 3],
                 wall_coef[q, 4], wall_coef[q, 5] if plastic else math.inf,
                 wall_coef[q, 6] if plastic else 0.0, wall_coef[q, 7] if plastic else 0.0,
                 wall_coef[q, 8] if plastic else 0.0, coulomb_total, truncate)
-        if truncate:
+        if mid_on and (sx != xi_x or sy != xi_y or sz != xi_z):
+            _note_change(changed, before, n_pairs + q, xi_x, xi_y, xi_z)
+        if truncate or mid_on:
             state[slot] = sx
             state[slot + 1] = sy
             state[slot + 2] = sz
@@ -254,119 +319,22 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
     deriv[led + 3] = rate_wk
     deriv[led + 4] = rate_pl
     if sample:
-        store_energy3(state, at, mass, inertia, elastic, spring, energy)
+        record3.store_energy3(state, at, mass, inertia, elastic, spring, energy)
         worst[0] = deepest
 
 
-@jit
-def store_energy3(state, at, mass, inertia, elastic, spring, energy):
-    """One energy sample (N_ENERGY,) [J] of the 3D ``state``: KE = 1/2 m |v|^2,
-    KE_rot = 1/2 I |w|^2, the given PE and E_s, and the integrated ledger terms."""
-    kinetic = 0.0
-    rotation = 0.0
-    for p in range(mass.shape[0]):
-        speed_sq = 0.0
-        spin_sq = 0.0
-        for a in range(3):
-            speed_sq += state[at.velocity + 3 * p + a] ** 2
-            spin_sq += state[at.omega + 3 * p + a] ** 2
-        kinetic += 0.5 * mass[p] * speed_sq
-        rotation += 0.5 * inertia[p] * spin_sq
-    energy[0] = kinetic
-    energy[1] = rotation
-    energy[2] = elastic
-    energy[3] = spring
-    for k in range(N_LEDGER):
-        energy[4 + k] = state[at.ledger + k]
-
-
-@jit
-def record_step3(state, step, at, schedule, probe, outputs):
-    """Store step ``step``'s sample and state, as :func:`dem.record_step` does in 2D; the
-    orientations are stored normalised."""
-    status = dem.record_step(state, step, at, schedule, probe, _no_states(outputs))
-    if status != DONE or step % schedule.output_every != 0:
-        return status
-    position, velocity, orientation, omega = (outputs.position, outputs.velocity,
-                                              outputs.angle, outputs.omega)
-    row = step // schedule.output_every - schedule.state_row0
-    for p in range(position.shape[1]):
-        for a in range(3):
-            position[row, p, a] = state[at.position + 3 * p + a]
-            velocity[row, p, a] = state[at.velocity + 3 * p + a]
-            omega[row, p, a] = state[at.omega + 3 * p + a]
-        q = at.angle + 4 * p
-        size = math.sqrt(state[q] ** 2 + state[q + 1] ** 2 + state[q + 2] ** 2
-                         + state[q + 3] ** 2)
-        for a in range(4):
-            orientation[row, p, a] = state[q + a] / size
-    return DONE
-
-
-@jit
-def _no_states(outputs):
-    """``outputs`` with empty state arrays, so that dem.record_step stores the sample only."""
-    empty = np.zeros((0, 0, 2))
-    return dem.Outputs(outputs.sensor_force, outputs.energy, empty, empty,
-                       np.zeros((0, 0)), np.zeros((0, 0)), outputs.initial_energy)
-
-
-@jit(inline="always")
-def max_displacement_sq3(position, reference):
-    """max_i |s_i - s_i(ref)|^2 [m^2] over (N, 3) positions."""
-    worst = 0.0
-    for p in range(position.shape[0]):
-        dx = position[p, 0] - reference[p, 0]
-        dy = position[p, 1] - reference[p, 1]
-        dz = position[p, 2] - reference[p, 2]
-        d2 = dx * dx + dy * dy + dz * dz
-        if d2 > worst:
-            worst = d2
-    return worst
-
-
-@jit
-def integrate3(state, step, contacts, bodies, options, sensing, schedule, reference, outputs):
-    """Advance the 3D ``state`` by classical RK4 (as :func:`granchan.kernels.rk4.integrate`)."""
-    n, at, probe, position = loop_start3(state, contacts, bodies, outputs)
-    stage = np.empty(at.total)
-    acc = np.empty(at.total)
-    k_stage = np.empty(at.total)
-    deepest = 0.0
-    dt = schedule.dt
-    half = 0.5 * dt
-    sixth = dt / 6.0
-    total = at.total
-    while True:
-        at_end = step >= schedule.step_end
-        if at_end and step < schedule.total_steps:
-            return DONE, step, deepest
-        if not at_end and max_displacement_sq3(position, reference) > schedule.half_skin_sq:
-            return REBUILD, step, deepest
-        sample = step % schedule.sensor_every == 0
-        evaluate3(state, k_stage, contacts, bodies, options, True, sample, sensing, probe)
-        if sample:
-            deepest = max(deepest, probe.worst[0])
-        status = record_step3(state, step, at, schedule, probe, outputs)
-        if status != DONE:
-            return status, step, deepest
-        if at_end:
-            return DONE, step, deepest
-
-        for k in range(total):
-            acc[k] = k_stage[k]
-            stage[k] = state[k] + half * k_stage[k]
-        for coefficient in (half, dt):  # stages 2 and 3
-            evaluate3(stage, k_stage, contacts, bodies, options, False, False, sensing, probe)
-            for k in range(total):
-                acc[k] += 2.0 * k_stage[k]
-                stage[k] = state[k] + coefficient * k_stage[k]
-        evaluate3(stage, k_stage, contacts, bodies, options, False, False, sensing, probe)
-        for k in range(total):
-            state[k] = state[k] + sixth * (acc[k] + k_stage[k])
-        step += 1
+@jit(forceinline=True)
+def _note_change(changed, before, contact, xi_x, xi_y, xi_z):
+    """List ``contact`` as one whose xi the truncation changed from (xi_x, xi_y, xi_z)."""
+    count = changed[0] + 1
+    changed[count] = contact
+    changed[0] = count
+    before[3 * contact] = xi_x
+    before[3 * contact + 1] = xi_y
+    before[3 * contact + 2] = xi_z
 
 
 # these kernels compile in the law's: their caches must follow those files
 # (dem's helpers compile in law's)
-_jit.stamp_with_sources(globals(), law3, dem, law, plastic, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), law3, record3, dem, law, plastic, _jit,
+                        sys.modules[__name__])

@@ -14,8 +14,9 @@ changed by v_t alone (d|xi|^2/dt = 2 xi.v_t), the continuous form of
 LAMMPS's "project onto the new tangent plane, keep the magnitude" (and of
 the 2D law, whose scalar d_t turns with t implicitly: for planar motion the
 two are the same equations). At the start of every step xi is also
-projected onto the tangent plane with its magnitude kept, as LAMMPS does
-every step, so round-off cannot make it drift out of the plane; then the
+projected onto the tangent plane with its magnitude kept when its normal
+part exceeds 1e-12 of it (:data:`FRAME_TOLERANCE`), as LAMMPS does, so
+round-off and the integrator's error cannot make it drift out of the plane; then the
 Coulomb truncation |K xi| <= mu |F_n| scales it along itself, and the
 removed spring energy is booked to D_c as in 2D.
 
@@ -34,6 +35,12 @@ import sys
 
 from granchan.kernels import _jit, plastic
 from granchan.kernels._jit import jit
+
+
+# xi is turned into the tangent plane when its normal part exceeds this fraction (squared)
+# of its length: 1e-12 of |xi|, far below any force's digits (LAMMPS turns it when
+# |xi.n| K exceeds 1e-16 of the Coulomb limit, pair_granular.cpp's EPSILON)
+FRAME_TOLERANCE = 1e-24
 
 
 @jit(forceinline=True)
@@ -106,18 +113,24 @@ def contact_law3(overlap, inverse_distance, nx, ny, nz, rvx, rvy, rvz, wx, wy, w
         vtz = uz - rate_n * nz
         stiffness = k_coef * root
         cap = mu * (f_normal if coulomb_total else f_elastic)
-        if truncate:
-            sx, sy, sz = project_slip(sx, sy, sz, nx, ny, nz)
-            length = math.sqrt(sx * sx + sy * sy + sz * sz)
-            limit = cap / stiffness
-            if length > limit:
+        squared = sx * sx + sy * sy + sz * sz
+        length = 0.0
+        if squared > 0.0:  # (a new contact's xi is 0: nothing to turn or truncate)
+            if truncate:
+                normal = sx * nx + sy * ny + sz * nz
+                if normal * normal > FRAME_TOLERANCE * squared:
+                    sx, sy, sz = project_slip(sx, sy, sz, nx, ny, nz)
+                    squared = sx * sx + sy * sy + sz * sz
+            length = math.sqrt(squared)
+            if truncate and stiffness * length > cap:
+                limit = cap / stiffness
                 scale = limit / length
-                booked = 0.5 * stiffness * (length * length - limit * limit)
+                booked = 0.5 * stiffness * (squared - limit * limit)
                 sx *= scale
                 sy *= scale
                 sz *= scale
-        squared = sx * sx + sy * sy + sz * sz
-        length = math.sqrt(squared)
+                squared = sx * sx + sy * sy + sz * sz
+                length = math.sqrt(squared)
         f_spring = stiffness * length
         ex = stiffness * sx
         ey = stiffness * sy
@@ -152,6 +165,21 @@ def contact_law3(overlap, inverse_distance, nx, ny, nz, rvx, rvy, rvz, wx, wy, w
         spring = 0.5 * stiffness * squared
     return (fx, fy, fz, tx, ty, tz, sx, sy, sz, rate_x, rate_y, rate_z, booked, rate_dn,
             rate_dt, rate_dc, rate_wk, elastic, spring, history, rate_pl)
+
+
+@jit(forceinline=True)
+def slip_rate3(nx, ny, nz, inverse_distance, rvx, rvy, rvz, wx, wy, wz, sx, sy, sz):
+    """xi' [m/s] of a touching contact with unit normal n (from i to j), 1 / |s_j - s_i|
+    (0 for a wall), relative velocity rv = v_i - v_j and w = a_i w_i + a_j w_j [m/s]
+    (velocity Verlet's mid-step rate: kernels/verlet3.py)."""
+    inverse = inverse_distance
+    rate_n = rvx * nx + rvy * ny + rvz * nz
+    vtx = rvx + wy * nz - wz * ny - rate_n * nx
+    vty = rvy + wz * nx - wx * nz - rate_n * ny
+    vtz = rvz + wx * ny - wy * nx - rate_n * nz
+    turn = -((rvx * sx + rvy * sy + rvz * sz) - rate_n * (nx * sx + ny * sy + nz * sz)) \
+        * inverse
+    return vtx - nx * turn, vty - ny * turn, vtz - nz * turn
 
 
 # these helpers compile in plastic's: their cache must follow its file

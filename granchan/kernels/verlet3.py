@@ -7,9 +7,12 @@ The steps are the 2D loop's, with 3-vectors:
    |w_h| dt about w_h (exactly, so it stays a unit quaternion);
 2. xi += dt xi'(mid-step), xi' = v_t - n (n'.xi) at the mid-step positions
    with the mid-step velocities (0 for a contact not touching then, or
-   without tangential stiffness);
+   without tangential stiffness; skipped for a contact apart at the step's
+   end, whose xi the evaluation resets to 0 anyway);
 3. one evaluation (:func:`granchan.kernels.dem3.evaluate3`, truncating) at
-   the new positions with the predicted velocities v_h + dt/2 a_n;
+   the new positions with the predicted velocities v_h + dt/2 a_n; step 2 is
+   done inside it, contact by contact (one pass over the contacts, not two:
+   its ``midstep`` argument), and it lists the contacts it truncated;
 4. v_n+1 = v_h + dt/2 a_n+1, w_n+1 = w_h + dt/2 alpha_n+1;
 5. the ledger by the trapezoid rule, with the truncated contacts' D_c' and
    W_K' taken at the slip the step reached, as in 2D.
@@ -22,7 +25,7 @@ import sys
 
 import numpy as np
 
-from granchan.kernels import _jit, dem, dem3, law, law3, plastic
+from granchan.kernels import _jit, dem, dem3, law, law3, plastic, record3
 from granchan.kernels._jit import jit
 
 
@@ -79,114 +82,27 @@ def correct3(state, deriv, carry, half_velocity, n, dt, at):
         carry[3 * n + k] = alpha
 
 
-@jit(forceinline=True)
-def _slip_rate(dx, dy, dz, reach, rvx, rvy, rvz, wx, wy, wz, sx, sy, sz):
-    """xi' [m/s] of a pair at offset (dx, dy, dz) = s_j - s_i with relative velocity
-    rv = v_i - v_j and w = a_i w_i + a_j w_j [m/s]; zeros if apart. reach = 0 marks a
-    wall: n = (dx, dy, dz) is then its unit normal and does not turn."""
-    inverse = 0.0
-    if reach > 0.0:
-        dist_sq = dx * dx + dy * dy + dz * dz
-        if dist_sq >= reach * reach:
-            return 0.0, 0.0, 0.0
-        inverse = 1.0 / math.sqrt(dist_sq)
-        nx, ny, nz = dx * inverse, dy * inverse, dz * inverse
-    else:
-        nx, ny, nz = dx, dy, dz
-    rate_n = rvx * nx + rvy * ny + rvz * nz
-    vtx = rvx + wy * nz - wz * ny - rate_n * nx
-    vty = rvy + wz * nx - wx * nz - rate_n * ny
-    vtz = rvz + wx * ny - wy * nx - rate_n * nz
-    turn = -((rvx * sx + rvy * sy + rvz * sz) - rate_n * (nx * sx + ny * sy + nz * sz)) \
-        * inverse
-    return vtx - nx * turn, vty - ny * turn, vtz - nz * turn
-
-
 @jit
-def midpoint_slip3(state, half_velocity, n, dt, at, contacts, bodies, exact_arm):
-    """Step 2: xi += dt xi'(mid-step) for every contact, in place (after kick_drift3)."""
-    half = 0.5 * dt
-    pos = at.position
-    radius = bodies.radius
-    om = 3 * n
-    for c in range(contacts.pair_i.shape[0]):
-        if contacts.pair_coef[c, 1] <= 0.0:
-            continue
-        i = contacts.pair_i[c]
-        j = contacts.pair_j[c]
-        # mid-step positions (s_n + s_n+1)/2 = s_n+1 - dt/2 v_h
-        dx = (state[pos + 3 * j] - half * half_velocity[3 * j]) \
-            - (state[pos + 3 * i] - half * half_velocity[3 * i])
-        dy = (state[pos + 3 * j + 1] - half * half_velocity[3 * j + 1]) \
-            - (state[pos + 3 * i + 1] - half * half_velocity[3 * i + 1])
-        dz = (state[pos + 3 * j + 2] - half * half_velocity[3 * j + 2]) \
-            - (state[pos + 3 * i + 2] - half * half_velocity[3 * i + 2])
-        reach = radius[i] + radius[j]
-        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-        overlap = reach - dist
-        arm_i = radius[i] - 0.5 * overlap if exact_arm else radius[i]
-        arm_j = radius[j] - 0.5 * overlap if exact_arm else radius[j]
-        slot = at.pair_slip + 3 * c
-        rx, ry, rz = _slip_rate(
-            dx, dy, dz, reach,
-            half_velocity[3 * i] - half_velocity[3 * j],
-            half_velocity[3 * i + 1] - half_velocity[3 * j + 1],
-            half_velocity[3 * i + 2] - half_velocity[3 * j + 2],
-            arm_i * half_velocity[om + 3 * i] + arm_j * half_velocity[om + 3 * j],
-            arm_i * half_velocity[om + 3 * i + 1] + arm_j * half_velocity[om + 3 * j + 1],
-            arm_i * half_velocity[om + 3 * i + 2] + arm_j * half_velocity[om + 3 * j + 2],
-            state[slot], state[slot + 1], state[slot + 2])
-        state[slot] += dt * rx
-        state[slot + 1] += dt * ry
-        state[slot + 2] += dt * rz
-    point, normal = bodies.wall_point, bodies.wall_normal
-    for q in range(contacts.wall_of.shape[0]):
-        if contacts.wall_coef[q, 1] <= 0.0:
-            continue
-        i = contacts.wall_particle[q]
-        w = contacts.wall_of[q]
-        dist = 0.0
-        for a in range(3):
-            dist += (state[pos + 3 * i + a] - half * half_velocity[3 * i + a]
-                     - point[w, a]) * normal[w, a]
-        overlap = radius[i] - dist
-        if overlap <= 0.0:
-            continue
-        arm = radius[i] - 0.5 * overlap if exact_arm else radius[i]
-        slot = at.wall_slip + 3 * q
-        rx, ry, rz = _slip_rate(
-            -normal[w, 0], -normal[w, 1], -normal[w, 2], 0.0, half_velocity[3 * i],
-            half_velocity[3 * i + 1], half_velocity[3 * i + 2],
-            arm * half_velocity[om + 3 * i], arm * half_velocity[om + 3 * i + 1],
-            arm * half_velocity[om + 3 * i + 2], state[slot], state[slot + 1],
-            state[slot + 2])
-        state[slot] += dt * rx
-        state[slot + 1] += dt * ry
-        state[slot + 2] += dt * rz
-
-
-@jit
-def truncation_rates3(state, deriv, slip_before, at, contacts, bodies):
+def truncation_rates3(state, deriv, changed, before, at, contacts, bodies):
     """(D_c', W_K') summed at untruncated minus truncated slips [W] (verlet.truncation_rates
-    in 3D): D_c' = K (xi_after - xi_before).xi', W_K' = 1/4 K_coef d^-0.5 d_n'
-    (|xi_before|^2 - |xi_after|^2), over the contacts whose xi the evaluation's
-    truncation changed to a non-zero value."""
+    in 3D) over the contacts the evaluation listed in ``changed`` (:data:`dem3.Midstep`)
+    with a non-zero xi after it: D_c' = K (xi_after - xi_before).xi', W_K' = 1/4 K_coef
+    d^-0.5 d_n' (|xi_before|^2 - |xi_after|^2)."""
     pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef = contacts
     radius, _, _, wall_point, wall_normal = bodies
     pos, vel = at.position, at.velocity
     n_pairs = pair_i.shape[0]
     extra_dc = 0.0
     extra_wk = 0.0
-    for c in range(n_pairs + wall_of.shape[0]):
+    for k in range(1, changed[0] + 1):
+        c = changed[k]
         slot = at.pair_slip + 3 * c  # (the wall block follows the pair block)
-        changed = False
         after_sq = 0.0
         before_sq = 0.0
         for a in range(3):
-            changed = changed or state[slot + a] != slip_before[3 * c + a]
             after_sq += state[slot + a] ** 2
-            before_sq += slip_before[3 * c + a] ** 2
-        if not changed or after_sq == 0.0 or after_sq == before_sq:
+            before_sq += before[3 * c + a] ** 2
+        if after_sq == 0.0 or after_sq == before_sq:
             continue
         if c < n_pairs:
             i = pair_i[c]
@@ -215,8 +131,7 @@ def truncation_rates3(state, deriv, slip_before, at, contacts, bodies):
         root = math.sqrt(overlap)
         stiffness = k_coef * root
         for a in range(3):
-            extra_dc += stiffness * (state[slot + a] - slip_before[3 * c + a]) \
-                * deriv[slot + a]
+            extra_dc += stiffness * (state[slot + a] - before[3 * c + a]) * deriv[slot + a]
         extra_wk += 0.25 * k_coef / root * rate_n * (before_sq - after_sq)
     return extra_dc, extra_wk
 
@@ -227,9 +142,9 @@ def _record3(state, step, at, bodies, schedule, probe, outputs):
     corrected velocities, PE and E_s from the evaluation)."""
     energy = probe.energy
     if step % schedule.sensor_every == 0:
-        dem3.store_energy3(state, at, bodies.mass, bodies.inertia, energy[2], energy[3],
+        record3.store_energy3(state, at, bodies.mass, bodies.inertia, energy[2], energy[3],
                            energy)
-    return dem3.record_step3(state, step, at, schedule, probe, outputs)
+    return record3.record_step3(state, step, at, schedule, probe, outputs)
 
 
 @jit
@@ -247,33 +162,37 @@ def integrate3(state, carry, step, contacts, bodies, options, sensing, schedule,
                outputs):
     """Advance the 3D ``state`` by velocity Verlet (as :func:`verlet.integrate` in 2D)."""
     n, at, probe, position = dem3.loop_start3(state, contacts, bodies, outputs)
-    n_slips = 3 * (contacts.pair_i.shape[0] + contacts.wall_of.shape[0])
+    n_contacts = contacts.pair_i.shape[0] + contacts.wall_of.shape[0]
     deriv = np.zeros(at.total)
     half_velocity = np.zeros(6 * n)
-    slip_before = np.zeros(n_slips)
+    changed = np.zeros(n_contacts + 1, np.int64)
+    before = np.zeros(3 * n_contacts)
+    midstep = dem3.Midstep(True, schedule.dt, half_velocity, changed, before)
     deepest = 0.0
     dt = schedule.dt
     half = 0.5 * dt
     if step == 0:
-        dem3.evaluate3(state, deriv, contacts, bodies, options, True, True, sensing, probe)
+        dem3.evaluate3(state, deriv, contacts, bodies, options, True, True, sensing, probe,
+                       dem3.no_midstep())
         _keep_rates3(carry, deriv, n, at)
         deepest = probe.worst[0]
         status = _record3(state, 0, at, bodies, schedule, probe, outputs)
         if status != dem.DONE:
             return status, 0, deepest
     while step < schedule.step_end:
-        if dem3.max_displacement_sq3(position, reference) > schedule.half_skin_sq:
+        if record3.max_displacement_sq3(position, reference) > schedule.half_skin_sq:
             return dem.REBUILD, step, deepest
         kick_drift3(state, carry, half_velocity, n, dt, at)
-        midpoint_slip3(state, half_velocity, n, dt, at, contacts, bodies, options.exact_arm)
         for k in range(dem.N_LEDGER):
             state[at.ledger + k] += half * carry[6 * n + k]
-        for k in range(n_slips):
-            slip_before[k] = state[at.pair_slip + k]
+        changed[0] = 0
         sample = (step + 1) % schedule.sensor_every == 0
-        dem3.evaluate3(state, deriv, contacts, bodies, options, True, sample, sensing, probe)
+        # steps 2 and 3: the mid-step slip update, fused into the evaluation
+        dem3.evaluate3(state, deriv, contacts, bodies, options, True, sample, sensing, probe,
+                       midstep)
         correct3(state, deriv, carry, half_velocity, n, dt, at)
-        extra_dc, extra_wk = truncation_rates3(state, deriv, slip_before, at, contacts, bodies)
+        extra_dc, extra_wk = truncation_rates3(state, deriv, changed, before, at, contacts,
+                                               bodies)
         state[at.ledger + 2] += half * extra_dc
         state[at.ledger + 3] += half * extra_wk
         for k in range(dem.N_LEDGER):
@@ -289,5 +208,5 @@ def integrate3(state, carry, step, contacts, bodies, options, sensing, schedule,
 
 
 # these kernels compile in dem3's and the law's: their caches must follow those files
-_jit.stamp_with_sources(globals(), dem3, law3, dem, law, plastic, _jit,
+_jit.stamp_with_sources(globals(), dem3, record3, law3, dem, law, plastic, _jit,
                         sys.modules[__name__])
