@@ -78,3 +78,17 @@ def test_animate_command(run_file, tmp_path):
         assert bad.exit_code == 2 and message in bad.output and "Traceback" not in bad.output
     missing = invoke("animate", str(tmp_path / "none.h5"))
     assert missing.exit_code == 2 and "no such run file" in missing.output
+
+
+def test_a_3d_run_is_animated_as_seen_from_z(tmp_path):
+    """A small FCC crystal: the frames are the beads' x-y projection, the struck ones
+    coloured (the force map of a 3D run is its 3D contact forces)."""
+    config = load_config(text='[geometry]\nkind = "fcc"\ndimension = 3\ncells = [2, 1, 1]\n'
+                         "[solver]\nduration = 4e-5\noutput_every = 100\n", name="fcc")
+    path = simulate(config).save(tmp_path / "fcc.h5")
+    run = read_run(path)
+    assert run.position.shape[-1] == 3
+    assert bead_forces(run)[-1].max() > 1.0  # 3D contacts found (a k-d tree in 3D)
+    movie = animate(run, tmp_path / "fcc.gif", dpi=30, width=3.0)
+    with Image.open(movie.path) as image:
+        assert image.n_frames == len(run.time)

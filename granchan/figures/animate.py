@@ -11,7 +11,10 @@ coloured by
 - ``"speed"``: the bead's speed |v| [m/s].
 
 A radius line turns with each bead's rotation angle, so spin is visible.
-Walls are drawn as thick grey lines. MP4 needs ffmpeg; without it the movie
+Walls are drawn as thick grey lines. A 3D run is seen from +z: the beads'
+x-y projection, drawn in order of their initial z (the nearest last), the
+walls whose normal lies in the x-y plane as lines, no spin lines (a 3D spin
+has no angle in the picture's plane). MP4 needs ffmpeg; without it the movie
 is written as a GIF (pillow) next to the requested name, and the result says so.
 """
 
@@ -122,6 +125,12 @@ def animate(run: Run, output: str | Path, *, color_by: str = "force", fps: int =
         values = np.linalg.norm(np.asarray(run.velocity, dtype=float)[frames], axis=-1)
         label = "speed [m/s]"
     angle = np.asarray(run.angle, dtype=float)[frames]
+    walls = list(zip(run.packing.wall_point, run.packing.wall_normal))
+    solid = position.shape[-1] == 3
+    if solid:  # seen from +z, the nearest beads drawn last
+        order = np.argsort(position[frames[0], :, 2], kind="stable")
+        position, radius, values = position[:, order, :2], radius[order], values[:, order]
+        walls = [(p[:2], n[:2]) for p, n in walls if abs(n[2]) < 1e-12]
     writer, path, writer_name, fallback = _writer(Path(output), fps)
 
     margin = 1.5 * float(radius.max())
@@ -136,7 +145,7 @@ def animate(run: Run, output: str | Path, *, color_by: str = "force", fps: int =
     ax.set_aspect("equal")
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
-    for point, normal in zip(run.packing.wall_point, run.packing.wall_normal):
+    for point, normal in walls:
         ax.plot(*_wall_segment(point, normal, lo, hi), color="0.45", linewidth=3,
                 solid_capstyle="butt")
     # A square-root colour scale: the wave stays visible as it attenuates.
@@ -158,7 +167,8 @@ def animate(run: Run, output: str | Path, *, color_by: str = "force", fps: int =
                                                                     np.sin(angle[row])])
             beads.set_offsets(centre)
             beads.set_array(values[row])
-            spins.set_segments(np.stack([centre, tip], axis=1))
+            if not solid:
+                spins.set_segments(np.stack([centre, tip], axis=1))
             clock.set_text(f"t = {run.time[k] * 1e3:.3f} ms")
             writer.grab_frame()
             if progress is not None:

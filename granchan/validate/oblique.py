@@ -12,14 +12,27 @@ speed v_t, with a solid sphere (I = 2/5 m R^2):
   v_t' = v_t - 2 mu v_n,   omega' R = 5 mu v_n,
 
 valid while the contact point still slips at separation, tan(theta) > 7 mu
-(theta from the wall's normal; 34.7 degrees for mu = 0.099). Tests 6-8 need
-3D or a sphere pair's oblique impact and are not here.
+(theta from the wall's normal; 34.7 degrees for mu = 0.099).
+
+In 3D (``geometry.dimension = 3``) the same closed form holds as vectors,
+for a sphere spinning about any axis (Chung & Ooi's Test 6 is the spinning
+sphere's oblique impact): with the wall's normal N, the contact point's
+initial slip u0 = v_t - R w0 x N and its direction s, gross sliding gives
+
+  v_t' = v_t - 2 mu v_n s,   w' = w0 + (5 mu v_n / R) N x s,
+
+valid while |u0| > 7 mu v_n: the tangential velocity changes along s only,
+the spin about N x s only; the spin about the normal and about s are kept.
+The 3D rows check each component on a wall of normal (1, 2, 2)/3. Tests 7-8
+(a sphere pair's oblique impacts, a 2D packing's) are not here.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+
+import numpy as np
 
 from granchan.model.config import load_config
 from granchan.simulation import simulate
@@ -95,3 +108,79 @@ def oblique_cases(quick: bool = False, plots: dict | None = None) -> list[Case]:
                          expected_spin, spin, 1e-6, why, unit="m/s"))
     return rows
 
+
+
+WALL_IMPACT_3D = """
+[geometry]
+kind = "particles"
+dimension = 3
+[[geometry.particle]]
+position = [0.0, 0.0, 0.0]
+velocity = {velocity}
+omega = {omega}
+[[geometry.wall]]
+point = {point}
+normal = {normal}
+rigid = true
+[contact]
+friction = {friction!r}
+axial_damping = 0.0
+rotational_damping = 0.0
+wall_tangential_stiffness = "mindlin"
+[sensors]
+beads = []
+[solver]
+dt = {dt!r}
+duration = {duration!r}
+output_every = 100
+"""
+
+
+def oblique3_cases(quick: bool = False) -> list[Case]:
+    """Test 6 in 3D: a sphere spinning about x, y and z strikes a tilted wall in gross
+    sliding; every component of the rebound against the vector closed form."""
+    e, nu, r, m = _steel()
+    normal = np.array([1.0, 2.0, 2.0]) / 3.0
+    along = np.cross(normal, [0.0, 0.0, 1.0])
+    along /= np.linalg.norm(along)
+    spins = [(30.0, -20.0, 40.0)] if quick else [(30.0, -20.0, 40.0), (-60.0, 10.0, 25.0)]
+    contact_time = theory.hertz_impact(1.0, theory.effective_modulus(e, nu), r, m)[2]
+    dt = float(contact_time / STEPS_PER_CONTACT)
+    why = ("exact in gross sliding, as the 2D rows; the time step (measured 1e-9); "
+           "components across the slip line: round-off")
+    rows = []
+    for spin in spins:
+        w0 = np.array(spin)
+        v_n, v_t = math.cos(math.radians(60.0)), math.sin(math.radians(60.0))
+        velocity = -v_n * normal + v_t * along
+        slip = v_t * along - r * np.cross(w0, normal)
+        assert np.linalg.norm(slip) > 7 * FRICTION * v_n  # gross sliding throughout
+        s = slip / np.linalg.norm(slip)
+        roll = np.cross(normal, s)
+        vector = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731
+        text = WALL_IMPACT_3D.format(velocity=vector(velocity), omega=vector(w0),
+                                     point=vector(-r * normal), normal=vector(normal),
+                                     friction=FRICTION, dt=dt,
+                                     duration=1.3 * float(contact_time))
+        run = simulate(load_config(text=text))
+        v1, w1 = run.velocity[-1, 0], run.omega[-1, 0]
+        tangential = velocity + v_n * normal  # (the tangential part of the velocity)
+        label = f"3D, spin {tuple(int(x) for x in spin)} rad/s, 60 deg on a (1, 2, 2)/3 wall"
+        impulse = 2.0 * FRICTION * v_n
+        rows += [
+            Case("oblique", f"{label}: v_t' along the slip line", MAW,
+                 float(tangential @ s - impulse), float(v1 @ s), 1e-6, why, unit="m/s"),
+            Case("oblique", f"{label}: v_t' across the slip line (= v_t's)", MAW,
+                 float(tangential @ roll), float(v1 @ roll), 1e-9, why, unit="m/s",
+                 relative=False),
+            Case("oblique", f"{label}: w' R about N x s", MAW,
+                 float((w0 @ roll) * r + 2.5 * impulse), float(w1 @ roll) * r, 1e-6, why,
+                 unit="m/s"),
+            Case("oblique", f"{label}: w' R about the slip line (kept)", MAW,
+                 float(w0 @ s) * r, float(w1 @ s) * r, 1e-9, why, unit="m/s",
+                 relative=False),
+            Case("oblique", f"{label}: w' R about the normal (kept)", MAW,
+                 float(w0 @ normal) * r, float(w1 @ normal) * r, 1e-9, why, unit="m/s",
+                 relative=False),
+        ]
+    return rows
