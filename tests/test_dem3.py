@@ -252,3 +252,52 @@ def test_the_integrators_keep_their_order_in_3d(integrator, order, steps):
     fine = np.linalg.norm(finals[1] - finals[2])
     measured = math.log2(coarse / fine)
     assert abs(measured - order) < 0.4, measured
+
+
+@pytest.mark.parametrize("name", ["chain64.toml", "hex121.toml", "square.toml"])
+def test_geometry_dimension_3_gives_the_2d_numbers(name):
+    """The config route: ``geometry.dimension = 3`` on a 2D config (its packing lifted to
+    z = 0 by granchan.model.geometry3) gives the 2D run's numbers."""
+    short = {"solver.duration": 2e-4}
+    flat = simulate(load_config(f"configs/{name}", overrides=short))
+    solid = simulate(load_config(f"configs/{name}", overrides={**short,
+                                                              "geometry.dimension": 3}))
+    assert solid.dimension == 3 and flat.dimension == 2
+    assert relative(solid.sensor_force, flat.sensor_force) < 1e-9
+    assert relative(solid.velocity[..., :2], flat.velocity) < 1e-9
+    assert abs(solid.closure_error - flat.closure_error) < 1e-9
+
+
+FLYING_PAIR = """
+[[geometry.particle]]
+position = [0.0, 0.0]
+velocity = [5.01, 0.3]
+omega = 150.0
+
+[[geometry.particle]]
+position = [0.01905, 0.0]
+velocity = [4.99, 0.3]
+omega = -40.0
+
+[contact]
+friction = 0.3
+"""
+
+
+def test_a_contact_keeps_its_3d_spring_through_list_rebuilds():
+    """Two beads pressed together while flying at 5 m/s: the contact lives through list
+    rebuilds, its 3-vector xi carried over; turned into a general frame, the run is the 2D
+    run turned (whose carry-over is tested in 2D)."""
+    config = load_config(text='[geometry]\nkind = "particles"\n' + FLYING_PAIR,
+                         overrides={"solver.duration": 2e-4, "solver.output_every": 20})
+    flat = simulate(config)
+    q = turn(7)
+    solid = simulate(config, packing=lift(build_packing(config), q))
+    assert solid.rebuilds >= 2 and flat.rebuilds >= 2
+    touching = np.flatnonzero(flat.energy["tangential_elastic"] > 0)
+    assert touching.size and flat.sensor_time[touching[-1]] - flat.sensor_time[touching[0]] \
+        > 1e-4  # one contact, through the rebuilds
+    assert relative((solid.velocity @ q)[..., :2], flat.velocity) < 1e-9
+    assert relative((solid.omega @ q)[..., 2], flat.omega) < 1e-9
+    assert np.allclose(solid.energy["tangential_elastic"], flat.energy["tangential_elastic"],
+                       rtol=1e-8, atol=1e-12 * flat.initial_energy)
