@@ -254,10 +254,12 @@ def test_the_integrators_keep_their_order_in_3d(integrator, order, steps):
     assert abs(measured - order) < 0.4, measured
 
 
-@pytest.mark.parametrize("name", ["chain64.toml", "hex121.toml", "square.toml"])
+@pytest.mark.parametrize("name", ["chain64.toml", "hex121.toml", "square.toml",
+                                  "precompressed-chain.toml"])
 def test_geometry_dimension_3_gives_the_2d_numbers(name):
     """The config route: ``geometry.dimension = 3`` on a 2D config (its packing lifted to
-    z = 0 by granchan.model.geometry3) gives the 2D run's numbers."""
+    z = 0 by granchan.model.geometry3; a precompressed one relaxed in its plane) gives the
+    2D run's numbers."""
     short = {"solver.duration": 2e-4}
     flat = simulate(load_config(f"configs/{name}", overrides=short))
     solid = simulate(load_config(f"configs/{name}", overrides={**short,

@@ -208,10 +208,6 @@ def test_planar_kinds_in_space_are_their_packing_at_z_0(path):
         with pytest.raises(ConfigError, match=r"position: expected 3 numbers, got 2"):
             load_config(path, ["geometry.dimension=3"])
         return
-    if any(v is not None for v in load_config(path).precompression.values()):
-        with pytest.raises(ConfigError, match="precompression.force: precompression is 2D only"):
-            load_config(path, ["geometry.dimension=3"])
-        return
     lifted = build_packing(load_config(path, ["geometry.dimension=3"]))
     assert lifted.dimension == 3 and flat.dimension == 2
     for name in ("position", "velocity", "wall_point", "wall_normal"):
@@ -327,8 +323,8 @@ def test_overlaps_in_space_are_found(old, new, message):
     ('[geometry]\nkind = "square"\ncells = [2, 2, 2]', 'geometry.cells: only used with kind = "fcc"'),
     ('[geometry]\nkind = "chain"\ndimension = 3\nbox_walls = true', "geometry.box_walls: only"),
     ('[geometry]\ndimension = 1', "geometry.dimension: expected one of 2, 3, got 1"),
-    ('[geometry]\nkind = "chain"\ndimension = 3\nend = "wall"\n[precompression]\nforce = 20.0',
-     "precompression.force: precompression is 2D only for now"),
+    ('[geometry]\nkind = "fcc"\ndimension = 3\nend = "wall"\n[precompression]\nforce = 20.0',
+     "precompression.force: in 3D precompression is for the planar kinds only"),
 ])
 def test_config_errors_are_one_line(text, message):
     with pytest.raises(ConfigError, match=message) as err:

@@ -19,6 +19,10 @@ sum 2/5 A d^2.5 - F u (u: how far the end wall moved in) with a
 Levenberg shift and a backtracking line search, to a residual force below
 ``TOLERANCE`` F on every bead.
 
+A planar kind in space (``geometry.dimension = 3``: the packing lifted to
+z = 0) is relaxed in its plane, as the 2D packing, and lifted back: the same
+numbers as in 2D. The 3D lattices are not relaxed (a config error).
+
 During the striker run both the stop and the end wall stay where the
 relaxation left them: the kernels have no body forces, so a constant force on
 the last beads is represented by the wall that carries it. Statically the two
@@ -39,6 +43,7 @@ from granchan.model.contact import HERTZ, normal_compliance, shear_compliance, p
     wall_coefficients
 from granchan.errors import ConfigError, SimulationError
 from granchan.model.geometry import Packing, place_striker
+from granchan.model.geometry3 import lift_to_space
 from granchan.kernels.neighbors import build_pairs
 
 TOLERANCE = 1e-9   # residual force on any bead, as a fraction of the load
@@ -54,6 +59,8 @@ def precompress(packing: Packing, config: Config) -> Packing:
     force, displacement = pre.get("force") or 0.0, pre.get("displacement") or 0.0
     if packing.static_load > 0.0 or (force == 0.0 and displacement == 0.0):
         return packing
+    if packing.position.shape[1] == 3:  # a planar kind in space: relaxed in its plane
+        return lift_to_space(precompress(_flattened(packing, config), config))
     end = _end_wall(packing, config)
     stop_x = float(np.min(packing.position[1:, 0] - packing.radius[1:]))
     m = config.material
@@ -86,6 +93,23 @@ def precompress(packing: Packing, config: Config) -> Packing:
                                 packing.radius[1:])
     return dataclasses.replace(staged, position=position, wall_point=wall_point,
                                static_load=float(load))
+
+
+def _flattened(packing: Packing, config: Config) -> Packing:
+    """A 3D packing lying in the plane z = 0 (a planar kind lifted by geometry3) as the
+    2D packing it was; a ConfigError for one that does not lie in that plane."""
+    spin = np.asarray(packing.omega)
+    if (np.any(packing.position[:, 2] != 0.0) or np.any(packing.velocity[:, 2] != 0.0)
+            or np.any(spin[:, :2] != 0.0) or np.any(packing.wall_normal[:, 2] != 0.0)):
+        raise ConfigError(f"{config.source}: [precompression]: the 3D packing does not lie in "
+                          "the plane z = 0; expected a planar kind (chain, hex-channel, "
+                          "hex-packing, square)")
+    flat = lambda v: np.ascontiguousarray(np.asarray(v)[:, :2])  # noqa: E731
+    return dataclasses.replace(packing, position=flat(packing.position),
+                               velocity=flat(packing.velocity),
+                               omega=np.ascontiguousarray(spin[:, 2]),
+                               wall_point=flat(packing.wall_point),
+                               wall_normal=flat(packing.wall_normal))
 
 
 def _end_wall(packing: Packing, config: Config) -> int:

@@ -127,10 +127,12 @@ def _check_relations(resolved: dict, raw: dict, source: str) -> None:
                 raise ConfigError(f'{source}: geometry.{key}: only used with kind = "fcc", '
                                   f'"hcp" or "sc", not "{kind}"')
     pre = resolved["precompression"]
-    if geometry["dimension"] == 3 and any(pre[key] is not None for key in pre):
+    planar = kind not in LATTICE_KINDS_3D and kind != "particles"  # (lifted to z = 0 in 3D)
+    if geometry["dimension"] == 3 and not planar and any(pre[key] is not None for key in pre):
         key = next(key for key in pre if pre[key] is not None)
-        raise ConfigError(f"{source}: precompression.{key}: precompression is 2D only for now; "
-                          "expected geometry.dimension = 2")
+        raise ConfigError(f"{source}: precompression.{key}: in 3D precompression is for the "
+                          f'planar kinds only (chain, hex-channel, hex-packing, square), not "{kind}"'
+                          "; expected geometry.dimension = 2 or a planar kind")
     if geometry["dimension"] == 3 and resolved.get("output", {}).get("contacts"):
         raise ConfigError(f"{source}: output.contacts: contact recording is 2D only for now; "
                           "expected false with geometry.dimension = 3")
