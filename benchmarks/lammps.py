@@ -43,6 +43,9 @@ from granchan.model.config import load_config
 from granchan.simulation import simulate
 
 STEPS = {1e4: 200, 1e5: 40, 1e6: 20}
+# the FCC crystal's: 100 steps at 1e5 beads, so that the one-step set-up subtracted
+# (tens of ms, which vary) is a small part of the loop's time
+STEPS_3D = {1e4: 200, 1e5: 100, 1e6: 20}
 NO_STATES = 1000  # output_every = NO_STATES x steps: only the initial state is saved
 
 
@@ -164,7 +167,7 @@ def main():
                   + "".join(f", {o}" for o in args.set) + ")")
             print("beads     steps      RK4   Verlet  LAMMPS 1r  LAMMPS 2r")
             for size in (float(s) for s in args.sizes.split(",")):
-                steps = STEPS.get(size, 20)
+                steps = (STEPS_3D if args.lattice == "fcc" else STEPS).get(size, 20)
                 row = [granchan_cost(size, "rk4", 1, steps, **cost),
                        granchan_cost(size, "verlet", 1, steps, **cost),
                        lammps_cost(size, 1, steps, tmp / f"{size:g}-1", **cost),

@@ -104,8 +104,10 @@ class _Contacts:
             self.wall_options.update(yield_pressure=packing.yield_pressure,
                                      wall_yield_pressure=packing.wall_yield_pressure)
         self.skin = SKIN_FRACTION * float(packing.radius.min())
-        self.pair_i = self.pair_j = np.empty(0, np.int64)
-        self.wall_of = self.wall_particle = np.empty(0, np.int64)
+        # the lists' index type: int64 in 2D, int32 in 3D (kernels/neighbors3.py)
+        self.index = np.int32 if self.dimension == 3 else np.int64
+        self.pair_i = self.pair_j = np.empty(0, self.index)
+        self.wall_of = self.wall_particle = np.empty(0, self.index)
         self.pair_slip = self.wall_slip = np.empty(0)
         self.pair_history = self.wall_history = np.empty(0)
 
@@ -163,7 +165,7 @@ class _Contacts:
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
         """The lists :meth:`saved` returned (coefficients recomputed: the same numbers)."""
-        ints = {k: np.ascontiguousarray(saved[k], dtype=np.int64)
+        ints = {k: np.ascontiguousarray(saved[k], dtype=self.index)
                 for k in ("pair_i", "pair_j", "wall_of", "wall_particle")}
         self._adopt(ints["pair_i"], ints["pair_j"], ints["wall_of"], ints["wall_particle"],
                     np.ascontiguousarray(saved["reference"], dtype=np.float64))

@@ -77,7 +77,9 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
     ``midstep`` (:data:`Midstep`; RK4: :func:`no_midstep`): with ``on``, first
     xi += dt xi'(mid-step) for each contact touching at ``state``'s positions
     (velocity Verlet's step 2: kernels/verlet3.py; a contact apart there is reset
-    to 0 whatever its mid-step rate), and list the contacts the truncation changes.
+    to 0 whatever its mid-step rate), and list the contacts the truncation changes;
+    the velocity and spin blocks of ``deriv`` are then the forces and torques
+    (verlet3.correct3 divides them by the masses and inertias).
     """
     # (One function past 80 lines on purpose, as dem.evaluate: helpers taking
     # arrays count references on every call.)
@@ -93,10 +95,11 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
     plastic = pair_coef.shape[1] > HERTZ_COLUMNS
     at = layout3(n, n_pairs, wall_of.shape[0], plastic)
     pos, vel, quat, om, led = at.position, at.velocity, at.angle, at.omega, at.ledger
+    if not mid_on:  # (Verlet moves the positions itself)
+        for k in range(3 * n):
+            deriv[pos + k] = state[vel + k]
     for k in range(3 * n):
-        deriv[pos + k] = state[vel + k]
         deriv[vel + k] = 0.0
-    for k in range(3 * n):
         deriv[om + k] = 0.0
     if not mid_on:  # (the orientations' rates: orientation_rates, RK4 only)
         for k in range(4 * n):
@@ -309,10 +312,11 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
             if ratio > deepest:
                 deepest = ratio
 
-    for p in range(n):
-        for a in range(3):
-            deriv[vel + 3 * p + a] /= mass[p]
-            deriv[om + 3 * p + a] /= inertia[p]
+    if not mid_on:  # (Verlet divides in its velocity correction, one pass fewer)
+        for p in range(n):
+            for a in range(3):
+                deriv[vel + 3 * p + a] /= mass[p]
+                deriv[om + 3 * p + a] /= inertia[p]
     deriv[led] = rate_dn
     deriv[led + 1] = rate_dt
     deriv[led + 2] = rate_dc

@@ -2,7 +2,9 @@
 
 Same contract as the 2D lists: pairs (i < j) with a gap below ``skin``,
 sorted by (i, j); wall candidates sorted by (particle, wall). The 2D
-``carry_over`` merges either (it only reads the keys).
+``carry_over`` merges either (it only reads the keys). The indices are int32:
+a 3D evaluation streams its pair list every step, and half the bytes of it
+measured a few per cent of a 10^5-bead step.
 """
 
 import sys
@@ -35,11 +37,11 @@ def _grid3(position, cell_size, n_particles):
 def build_pairs3(position, radius, skin):
     """All pairs (i < j) with gap |s_i - s_j| - R_i - R_j < skin, sorted by (i, j).
 
-    position: (N, 3) [m]; radius: (N,) [m]; skin [m]. Returns pair_i, pair_j (P,) int64.
+    position: (N, 3) [m]; radius: (N,) [m]; skin [m]. Returns pair_i, pair_j (P,) int32.
     """
     n = position.shape[0]
     if n < 2:
-        return np.empty(0, np.int64), np.empty(0, np.int64)
+        return np.empty(0, np.int32), np.empty(0, np.int32)
     low, cell, nx, ny, nz = _grid3(position, 2.0 * radius.max() + skin, n)
     cell_of = np.empty(n, np.int64)
     counts = np.zeros(nx * ny * nz + 1, np.int64)
@@ -59,14 +61,14 @@ def build_pairs3(position, radius, skin):
         fill[cell_of[p]] += 1
 
     per_particle = np.zeros(n + 1, np.int64)
-    pair_i = np.empty(0, np.int64)
-    pair_j = np.empty(0, np.int64)
+    pair_i = np.empty(0, np.int32)
+    pair_j = np.empty(0, np.int32)
     for sweep in range(2):  # sweep 0 counts, sweep 1 fills
         if sweep == 1:
             for p in range(n):
                 per_particle[p + 1] += per_particle[p]
-            pair_i = np.empty(per_particle[n], np.int64)
-            pair_j = np.empty(per_particle[n], np.int64)
+            pair_i = np.empty(per_particle[n], np.int32)
+            pair_j = np.empty(per_particle[n], np.int32)
         for i in range(n):
             cz = cell_of[i] % nz
             cy = (cell_of[i] // nz) % ny
@@ -105,17 +107,17 @@ def build_wall_contacts3(position, radius, wall_point, wall_normal, skin):
     """All (particle, wall) with gap dist - R < skin, sorted by (particle, wall).
 
     wall_point, wall_normal: (W, 3), the normal pointing into the domain.
-    Returns wall_of, particle_of: (Q,) int64.
+    Returns wall_of, particle_of: (Q,) int32.
     """
     n = position.shape[0]
     n_walls = wall_point.shape[0]
     count = 0
-    wall_of = np.empty(0, np.int64)
-    particle_of = np.empty(0, np.int64)
+    wall_of = np.empty(0, np.int32)
+    particle_of = np.empty(0, np.int32)
     for sweep in range(2):
         if sweep == 1:
-            wall_of = np.empty(count, np.int64)
-            particle_of = np.empty(count, np.int64)
+            wall_of = np.empty(count, np.int32)
+            particle_of = np.empty(count, np.int32)
             count = 0
         for p in range(n):
             for w in range(n_walls):

@@ -39,58 +39,98 @@ def carry_size3(n):
 def kick_drift3(state, carry, half_velocity, n, dt, at):
     """Step 1 and the velocity prediction, in place; half_velocity (6N,) gets v_h, w_h."""
     half = 0.5 * dt
-    for k in range(3 * n):
-        acceleration = carry[k]
-        v_half = state[at.velocity + k] + half * acceleration
-        half_velocity[k] = v_half
-        state[at.position + k] += dt * v_half
-        state[at.velocity + k] = v_half + half * acceleration
-        alpha = carry[3 * n + k]
-        w_half = state[at.omega + k] + half * alpha
-        half_velocity[3 * n + k] = w_half
-        state[at.omega + k] = w_half + half * alpha
     for p in range(n):
-        wx = half_velocity[3 * n + 3 * p]
-        wy = half_velocity[3 * n + 3 * p + 1]
-        wz = half_velocity[3 * n + 3 * p + 2]
-        speed = math.sqrt(wx * wx + wy * wy + wz * wz)
-        if speed == 0.0:
-            continue
-        angle = 0.5 * speed * dt
-        c = math.cos(angle)
-        s = math.sin(angle) / speed
-        rx, ry, rz = s * wx, s * wy, s * wz
-        q = at.angle + 4 * p
-        qw, qx, qy, qz = state[q], state[q + 1], state[q + 2], state[q + 3]
-        # (c, r) (qw, v) = (c qw - r.v, c v + qw r + r x v)
-        state[q] = c * qw - (rx * qx + ry * qy + rz * qz)
-        state[q + 1] = c * qx + qw * rx + ry * qz - rz * qy
-        state[q + 2] = c * qy + qw * ry + rz * qx - rx * qz
-        state[q + 3] = c * qz + qw * rz + rx * qy - ry * qx
+        for a in range(3):
+            k = 3 * p + a
+            acceleration = carry[k]
+            v_half = state[at.velocity + k] + half * acceleration
+            half_velocity[k] = v_half
+            state[at.position + k] += dt * v_half
+            state[at.velocity + k] = v_half + half * acceleration
+            alpha = carry[3 * n + k]
+            w_half = state[at.omega + k] + half * alpha
+            half_velocity[3 * n + k] = w_half
+            state[at.omega + k] = w_half + half * alpha
+        w = 3 * n + 3 * p
+        _turn(state, at.angle + 4 * p, half_velocity[w], half_velocity[w + 1],
+              half_velocity[w + 2], dt)
+
+
+@jit(forceinline=True)
+def _turn(state, q, wx, wy, wz, dt):
+    """Orientation state[q:q + 4] turned by the rotation of angle |w| dt about w."""
+    speed = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if speed == 0.0:
+        return
+    angle = 0.5 * speed * dt
+    c = math.cos(angle)
+    s = math.sin(angle) / speed
+    rx, ry, rz = s * wx, s * wy, s * wz
+    qw, qx, qy, qz = state[q], state[q + 1], state[q + 2], state[q + 3]
+    # (c, r) (qw, v) = (c qw - r.v, c v + qw r + r x v)
+    state[q] = c * qw - (rx * qx + ry * qy + rz * qz)
+    state[q + 1] = c * qx + qw * rx + ry * qz - rz * qy
+    state[q + 2] = c * qy + qw * ry + rz * qx - rx * qz
+    state[q + 3] = c * qz + qw * rz + rx * qy - ry * qx
 
 
 @jit
-def correct3(state, deriv, carry, half_velocity, n, dt, at):
-    """Step 4, in place; keeps a_n+1, alpha_n+1 in carry."""
+def correct3(state, deriv, carry, half_velocity, n, dt, at, mass, inertia):
+    """Step 4, in place; keeps a_n+1, alpha_n+1 in carry. ``deriv`` holds the forces and
+    torques (a Verlet evaluation's: dem3.evaluate3 with its midstep on)."""
     half = 0.5 * dt
-    for k in range(3 * n):
-        acceleration = deriv[at.velocity + k]
-        state[at.velocity + k] = half_velocity[k] + half * acceleration
-        carry[k] = acceleration
-        alpha = deriv[at.omega + k]
-        state[at.omega + k] = half_velocity[3 * n + k] + half * alpha
-        carry[3 * n + k] = alpha
+    for p in range(n):
+        for a in range(3):
+            k = 3 * p + a
+            acceleration = deriv[at.velocity + k] / mass[p]
+            state[at.velocity + k] = half_velocity[k] + half * acceleration
+            carry[k] = acceleration
+            alpha = deriv[at.omega + k] / inertia[p]
+            state[at.omega + k] = half_velocity[3 * n + k] + half * alpha
+            carry[3 * n + k] = alpha
 
 
 @jit
-def truncation_rates3(state, deriv, changed, before, at, contacts, bodies):
+def correct_kick3(state, deriv, carry, half_velocity, n, dt, at, mass, inertia):
+    """Step 4 of this step and step 1 of the next in one pass (:func:`correct3` then
+    :func:`kick_drift3`, the same operations in the same order: the same numbers), for a
+    step whose corrected velocities nothing reads (not sampled, not saved, no rebuild
+    next)."""
+    half = 0.5 * dt
+    for p in range(n):
+        for a in range(3):
+            k = 3 * p + a
+            acceleration = deriv[at.velocity + k] / mass[p]
+            corrected = half_velocity[k] + half * acceleration
+            carry[k] = acceleration
+            v_half = corrected + half * acceleration
+            half_velocity[k] = v_half
+            state[at.position + k] += dt * v_half
+            state[at.velocity + k] = v_half + half * acceleration
+            alpha = deriv[at.omega + k] / inertia[p]
+            spun = half_velocity[3 * n + k] + half * alpha
+            carry[3 * n + k] = alpha
+            w_half = spun + half * alpha
+            half_velocity[3 * n + k] = w_half
+            state[at.omega + k] = w_half + half * alpha
+        w = 3 * n + 3 * p
+        _turn(state, at.angle + 4 * p, half_velocity[w], half_velocity[w + 1],
+              half_velocity[w + 2], dt)
+
+
+@jit
+def truncation_rates3(state, deriv, half_velocity, dt, changed, before, at, contacts,
+                      bodies):
     """(D_c', W_K') summed at untruncated minus truncated slips [W] (verlet.truncation_rates
     in 3D) over the contacts the evaluation listed in ``changed`` (:data:`dem3.Midstep`)
     with a non-zero xi after it: D_c' = K (xi_after - xi_before).xi', W_K' = 1/4 K_coef
-    d^-0.5 d_n' (|xi_before|^2 - |xi_after|^2)."""
+    d^-0.5 d_n' (|xi_before|^2 - |xi_after|^2), d_n' at the corrected velocities
+    v_h + dt/2 F/m (computed here, as correct3 computes them: the same numbers, before
+    the correction has been written)."""
     pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef = contacts
-    radius, _, _, wall_point, wall_normal = bodies
+    radius, mass, _, wall_point, wall_normal = bodies
     pos, vel = at.position, at.velocity
+    half = 0.5 * dt
     n_pairs = pair_i.shape[0]
     extra_dc = 0.0
     extra_wk = 0.0
@@ -113,7 +153,9 @@ def truncation_rates3(state, deriv, changed, before, at, contacts, bodies):
             for a in range(3):
                 d = state[pos + 3 * j + a] - state[pos + 3 * i + a]
                 dist_sq += d * d
-                approach += (state[vel + 3 * i + a] - state[vel + 3 * j + a]) * d
+                v_i = half_velocity[3 * i + a] + half * (deriv[vel + 3 * i + a] / mass[i])
+                v_j = half_velocity[3 * j + a] + half * (deriv[vel + 3 * j + a] / mass[j])
+                approach += (v_i - v_j) * d
             dist = math.sqrt(dist_sq)
             overlap = radius[i] + radius[j] - dist
             rate_n = approach / dist
@@ -126,7 +168,8 @@ def truncation_rates3(state, deriv, changed, before, at, contacts, bodies):
             rate_n = 0.0
             for a in range(3):
                 dist += (state[pos + 3 * i + a] - wall_point[w, a]) * wall_normal[w, a]
-                rate_n -= state[vel + 3 * i + a] * wall_normal[w, a]
+                v_i = half_velocity[3 * i + a] + half * (deriv[vel + 3 * i + a] / mass[i])
+                rate_n -= v_i * wall_normal[w, a]
             overlap = radius[i] - dist
         root = math.sqrt(overlap)
         stiffness = k_coef * root
@@ -179,10 +222,12 @@ def integrate3(state, carry, step, contacts, bodies, options, sensing, schedule,
         status = _record3(state, 0, at, bodies, schedule, probe, outputs)
         if status != dem.DONE:
             return status, 0, deepest
+    kicked = False  # step 1 already done by the last step's correct_kick3
     while step < schedule.step_end:
-        if record3.max_displacement_sq3(position, reference) > schedule.half_skin_sq:
-            return dem.REBUILD, step, deepest
-        kick_drift3(state, carry, half_velocity, n, dt, at)
+        if not kicked:
+            if record3.max_displacement_sq3(position, reference) > schedule.half_skin_sq:
+                return dem.REBUILD, step, deepest
+            kick_drift3(state, carry, half_velocity, n, dt, at)
         for k in range(dem.N_LEDGER):
             state[at.ledger + k] += half * carry[6 * n + k]
         changed[0] = 0
@@ -190,15 +235,25 @@ def integrate3(state, carry, step, contacts, bodies, options, sensing, schedule,
         # steps 2 and 3: the mid-step slip update, fused into the evaluation
         dem3.evaluate3(state, deriv, contacts, bodies, options, True, sample, sensing, probe,
                        midstep)
-        correct3(state, deriv, carry, half_velocity, n, dt, at)
-        extra_dc, extra_wk = truncation_rates3(state, deriv, changed, before, at, contacts,
-                                               bodies)
+        extra_dc, extra_wk = truncation_rates3(state, deriv, half_velocity, dt, changed,
+                                               before, at, contacts, bodies)
         state[at.ledger + 2] += half * extra_dc
         state[at.ledger + 3] += half * extra_wk
         for k in range(dem.N_LEDGER):
             state[at.ledger + k] += half * deriv[at.ledger + k]
             carry[6 * n + k] = deriv[at.ledger + k]
         step += 1
+        # the next step's kick fused with this correction where nothing reads the
+        # corrected state: not a sample or output step, not the chunk's end, no rebuild
+        kicked = (step < schedule.step_end and step % schedule.sensor_every != 0
+                  and step % schedule.output_every != 0
+                  and not record3.max_displacement_sq3(position, reference)
+                  > schedule.half_skin_sq)
+        if kicked:
+            correct_kick3(state, deriv, carry, half_velocity, n, dt, at, bodies.mass,
+                          bodies.inertia)
+            continue
+        correct3(state, deriv, carry, half_velocity, n, dt, at, bodies.mass, bodies.inertia)
         if sample:
             deepest = max(deepest, probe.worst[0])
         status = _record3(state, step, at, bodies, schedule, probe, outputs)
