@@ -303,3 +303,32 @@ def test_a_contact_keeps_its_3d_spring_through_list_rebuilds():
     assert relative((solid.omega @ q)[..., 2], flat.omega) < 1e-9
     assert np.allclose(solid.energy["tangential_elastic"], flat.energy["tangential_elastic"],
                        rtol=1e-8, atol=1e-12 * flat.initial_energy)
+
+
+@pytest.mark.parametrize("case", ["cluster", "flying pair"])
+def test_verlet_fused_steps_change_no_number(case):
+    """Velocity Verlet in 3D fuses a step's correction with the next step's kick where no
+    sample, output or rebuild reads the corrected state (verlet3.correct_kick3): sampling
+    every 7 steps gives, at those steps, the bits of sampling every step (where nothing
+    is fused), through Coulomb truncations and list rebuilds."""
+    if case == "cluster":
+        config, packing, _ = cluster(integrator="verlet", duration=6e-5)
+    else:
+        config = load_config(text='[geometry]\nkind = "particles"\n' + FLYING_PAIR,
+                             overrides={"solver.duration": 1.5e-4,
+                                        "solver.integrator": "verlet"})
+        packing = lift(build_packing(config), turn(7))
+    runs = {}
+    for every in (1, 7):
+        c = load_config(text=config.toml, overrides={"solver.sensor_every": every,
+                                                     "solver.output_every": 7 * 50})
+        runs[every] = simulate(c, packing=packing)
+    every_step, sparse = runs[1], runs[7]
+    assert sparse.complete and sparse.energy["friction_loss"][-1] > 0.0
+    assert np.array_equal(every_step.sensor_force[::7], sparse.sensor_force)
+    for term in every_step.energy:
+        assert np.array_equal(every_step.energy[term][::7], sparse.energy[term]), term
+    for name in ("position", "velocity", "omega", "orientation"):
+        assert np.array_equal(getattr(every_step, name), getattr(sparse, name)), name
+    if case == "flying pair":
+        assert sparse.rebuilds >= 1
