@@ -156,6 +156,11 @@ def _worker_start(warm_up):
 
 
 def _exit_on_term(signum, frame):
+    # The first SIGTERM unwinds the worker; a second one (the group's SIGTERM, then the
+    # parent's terminate()) must not raise again inside the exit's own atexit callbacks,
+    # which prints "Exception ignored in atexit callback" and a traceback on the terminal
+    # (seen under load). The parent kills a worker that is not gone after its grace.
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise SystemExit(128 + signum)
 
 
