@@ -38,9 +38,9 @@ def _families() -> list[tuple[str, str, Callable]]:
         ("hertz", "Hertz impact", impact.hertz_cases),
         ("restitution", "Restitution: Tsuji and Thornton",
          lambda quick, plots: impact.tsuji_cases(quick) + impact.thornton_cases(quick, plots)),
-        ("oblique", "Chung & Ooi (2011): the 2D tests and Test 6 in 3D",
+        ("oblique", "Chung & Ooi (2011): the 2D tests, Tests 6 and 7 in 3D",
          lambda quick, plots: (oblique.oblique_cases(quick, plots)
-                               + oblique.oblique3_cases(quick))),
+                               + oblique.oblique3_cases(quick) + oblique.pair_cases(quick))),
         ("nesterenko", "Nesterenko's solitary wave (uncompressed chain)", chains.nesterenko_cases),
         ("precompressed", "Precompressed chain", chains.precompressed_cases),
         ("dispersion", "Linear dispersion of precompressed chains", dispersion.dispersion_cases),

@@ -23,8 +23,17 @@ initial slip u0 = v_t - R w0 x N and its direction s, gross sliding gives
 
 valid while |u0| > 7 mu v_n: the tangential velocity changes along s only,
 the spin about N x s only; the spin about the normal and about s are kept.
-The 3D rows check each component on a wall of normal (1, 2, 2)/3. Tests 7-8
-(a sphere pair's oblique impacts, a 2D packing's) are not here.
+The 3D rows check each component on a wall of normal (1, 2, 2)/3.
+
+Test 7 (two identical spheres, oblique) in 3D, both spinning: with the line
+of centres n, the relative velocity g = g_n n + g_t and the contact's slip
+u0 = g_t + R (w_a + w_b) x n in direction s, the impulses of an elastic
+impact in gross sliding are J_n = m g_n and mu J_n along s, so
+v_a' = v_a - g_n n - mu g_n s, and each spin changes by -(5 mu g_n / 2R) n x s,
+valid while |u0| > 7 mu g_n. The closed form takes the impact as
+instantaneous; in the run the line of centres turns by about
+|g_t| t_c / 2R during the contact, which sets the tolerance. Test 8 (a 2D
+packing's oblique impacts) is not here.
 """
 
 from __future__ import annotations
@@ -184,3 +193,84 @@ def oblique3_cases(quick: bool = False) -> list[Case]:
                  relative=False),
         ]
     return rows
+
+
+PAIR_IMPACT_3D = """
+[geometry]
+kind = "particles"
+dimension = 3
+[[geometry.particle]]
+position = [0.0, 0.0, 0.0]
+velocity = {velocity}
+omega = {omega}
+[[geometry.particle]]
+position = {other}
+omega = {other_omega}
+[contact]
+friction = {friction!r}
+axial_damping = 0.0
+rotational_damping = 0.0
+[sensors]
+beads = []
+[solver]
+dt = {dt!r}
+duration = {duration!r}
+output_every = 100
+"""
+
+
+def pair_cases(quick: bool = False) -> list[Case]:
+    """Test 7 in 3D: a sphere spinning about x, y and z strikes an identical sphere, also
+    spinning, obliquely, in gross sliding; the rebound against the impulse closed form."""
+    e, nu, r, m = _steel()
+    speed = 0.2
+    normal = np.array([2.0, -1.0, 2.0]) / 3.0
+    across = np.cross(normal, [0.0, 0.0, 1.0])
+    across /= np.linalg.norm(across)
+    w_a, w_b = np.array([40.0, -25.0, 15.0]), np.array([-10.0, 30.0, 20.0])
+    g_n, g_t = speed * math.cos(math.radians(50.0)), speed * math.sin(math.radians(50.0))
+    velocity = g_n * normal + g_t * across
+    # the contact's slip: g_t + R (w_a + w_b) x n; gross sliding while |u0| > 7 mu g_n
+    slip = g_t * across + r * np.cross(w_a + w_b, normal)
+    assert np.linalg.norm(slip) > 7 * FRICTION * g_n
+    s = slip / np.linalg.norm(slip)
+    impulse = g_n  # J_n / m for identical spheres, e = 1: (1 + e) m* g_n / m
+    contact_time = float(theory.hertz_impact(g_n, theory.effective_modulus(e, nu) / 2, r / 2,
+                                             m / 2)[2])
+    dt = contact_time / STEPS_PER_CONTACT
+    vector = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731
+    text = PAIR_IMPACT_3D.format(velocity=vector(velocity), omega=vector(w_a),
+                                 other=vector(2 * r * normal), other_omega=vector(w_b),
+                                 friction=FRICTION, dt=dt, duration=1.3 * contact_time)
+    run = simulate(load_config(text=text))
+    v_a, v_b = run.velocity[-1, 0], run.velocity[-1, 1]
+    spin_a = run.omega[-1, 0]
+    turn = 5.0 * FRICTION * impulse / (2.0 * r)  # |delta w| of each sphere: mu J_n R / I
+    expected_a = velocity - impulse * normal - FRICTION * impulse * s
+    expected_spin = w_a - turn * np.cross(normal, s)
+    # the closed form treats the impact as instantaneous: during it the line of centres
+    # turns by about |g_t| t_c / (2 R), which moves the impulses by that fraction
+    tilt = g_t * contact_time / (2 * r)
+    why = (f"the closed form's instantaneous impact: the line of centres turns by "
+           f"|g_t| t_c / 2R = {tilt:.1e} rad during the contact (the tolerance: 3 times it, "
+           "times the impact speed)")
+    label = "3D, two spinning spheres, 50 deg at 0.2 m/s"
+    rows = [
+        Case("oblique", f"{label}: sphere A's v' along the line of centres", CHUNG_OOI_7,
+             float(expected_a @ normal), float(v_a @ normal), 3 * tilt * speed, why,
+             unit="m/s", relative=False),
+        Case("oblique", f"{label}: sphere A's v' along the slip", CHUNG_OOI_7,
+             float(expected_a @ s), float(v_a @ s), 3 * tilt * speed, why, unit="m/s",
+             relative=False),
+        Case("oblique", f"{label}: sphere A's w' R about n x s", CHUNG_OOI_7,
+             float(expected_spin @ np.cross(normal, s)) * r,
+             float(spin_a @ np.cross(normal, s)) * r, 3 * tilt * speed, why, unit="m/s",
+             relative=False),
+        Case("oblique", f"{label}: momentum kept", CHUNG_OOI_7, float(np.linalg.norm(velocity)),
+             float(np.linalg.norm(v_a + v_b)), 1e-9, "exact: the pair's forces are equal and "
+             "opposite (round-off)", unit="m/s"),
+    ]
+    return rows
+
+
+CHUNG_OOI_7 = "Chung & Ooi (2011), Test 7 (two spheres, oblique); impulse theory"
