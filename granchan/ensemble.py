@@ -46,8 +46,8 @@ from granchan.model.contact import (HERTZ_COLUMNS, N_COEFFICIENTS, pair_coeffici
 from granchan.model.geometry import Packing, build_packing
 from granchan.model.precompress import precompress
 from granchan.run import Run
-from granchan.simulation import (LEDGER_TOLERANCE, OVERLAP_LIMIT, _Contacts, dimension_of,
-                                 ensemble_supported, law_options, run_result, simulate)
+from granchan.simulation import (LEDGER_TOLERANCE, OVERLAP_LIMIT, _Contacts, ensemble_supported,
+                                 law_options, run_result, simulate)
 
 log = logging.getLogger(__name__)
 
@@ -123,7 +123,7 @@ def alone_reason(config: Config) -> str | None:
                 f"{', '.join(ENSEMBLE_INTEGRATORS)})")
     if config.resolved["output"].get("contacts", False):
         return "output.contacts = true (the ensemble kernel records no contact lists)"
-    if dimension_of(config) != 2:
+    if config.geometry.dimension != 2:
         return "geometry.dimension = 3 (the ensemble kernel's lanes are 2D)"
     if not ensemble_supported(config):
         return f"contact.normal = {config.contact.normal} (the ensemble kernel covers hertz, " \

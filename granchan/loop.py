@@ -48,11 +48,6 @@ class Pace:
         self.steps = int(max(1, min(rate * self.seconds, 4 * max(self.steps, steps))))
 
 
-def dimension_of(config) -> int:
-    """geometry.dimension: 2 (the default) or 3."""
-    return int(config.resolved["geometry"].get("dimension") or 2)
-
-
 def state_tails(dimension: int) -> dict[str, tuple[int, ...]]:
     """Each kernel output's shape per particle (3D: the angle rows hold quaternions)."""
     if dimension == 3:
@@ -175,7 +170,7 @@ class TimeLoop:
 
     def _rebuild(self) -> None:
         n, contacts = self.run["n"], self.contacts
-        dimension = self.run.get("dimension", 2)
+        dimension = self.run["dimension"]
         at = self._layout(len(contacts.pair_i), len(contacts.wall_of))
         ledger = self.state[at.ledger:at.total].copy()
         contacts.rebuild(self.state[at.position:at.velocity].reshape(n, dimension).copy(),
@@ -209,7 +204,7 @@ class TimeLoop:
 
     def _layout(self, n_pairs: int, n_wall: int) -> dem.Layout:
         """The state's blocks for so many contacts (2D or 3D: run["dimension"])."""
-        if self.run.get("dimension", 2) == 3:
+        if self.run["dimension"] == 3:
             from granchan.kernels import dem3
 
             return dem3.layout3(self.run["n"], n_pairs, n_wall, self.contacts.plastic)

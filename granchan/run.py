@@ -95,7 +95,7 @@ class Run:
     @property
     def dimension(self) -> int:
         """2 or 3 (geometry.dimension): the length of a position."""
-        return int(self.packing.position.shape[-1])
+        return self.packing.dimension
 
     @property
     def attrs(self) -> dict:

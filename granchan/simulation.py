@@ -43,8 +43,7 @@ from granchan.model.precompress import precompress
 from granchan.kernels import dem
 from granchan.kernels import rk4, verlet
 from granchan.kernels.neighbors import build_pairs, build_wall_contacts, carry_over
-# (dimension_of also for granchan.ensemble, which does not import the loop)
-from granchan.loop import MemorySink, TimeLoop, dimension_of, state_tails  # noqa: F401
+from granchan.loop import MemorySink, TimeLoop, state_tails
 
 SKIN_FRACTION = 0.1  # Verlet skin as a fraction of the smallest radius
 OVERLAP_LIMIT = 0.05  # stop when an overlap exceeds 5% of a bead radius
@@ -88,7 +87,7 @@ class _Contacts:
     def __init__(self, packing: Packing, config: Config):
         contact = config.contact
         self.packing = packing
-        self.dimension = int(packing.position.shape[1])
+        self.dimension = packing.dimension
         self.options = dict(tangential=contact.tangential,
                             axial_damping=contact.axial_damping,
                             rotational_damping=contact.rotational_damping)
@@ -184,8 +183,30 @@ def law_options(config: Config) -> dem.LawOptions:
                           config.contact.torque_arm == "exact")
 
 
+def time_loop(integrator: str, dimension: int):
+    """The kernel of ``integrator`` ("rk4" or "verlet") in ``dimension`` (2 or 3); the 3D
+    kernels are imported (and so compiled) only when a 3D run asks for them."""
+    if dimension == 3:
+        from granchan.kernels import rk4_3, verlet3
+
+        return verlet3.integrate3 if integrator == "verlet" else rk4_3.integrate3
+    return verlet.integrate if integrator == "verlet" else rk4.integrate
+
+
+def carry_size(integrator: str, dimension: int, n: int) -> int:
+    """Length of the vector a time loop carries between chunks (Verlet's accelerations and
+    ledger rates; RK4 carries none)."""
+    if integrator != "verlet":
+        return 0
+    if dimension == 3:
+        from granchan.kernels import verlet3
+
+        return verlet3.carry_size3(n)
+    return verlet.carry_size(n)
+
+
 class _Stepper:
-    """The time loop a config asks for (``rk4.integrate`` or ``verlet.integrate``).
+    """The time loop a config asks for (:func:`time_loop`).
 
     Holds what a loop needs between chunks: Verlet's carried accelerations
     (they survive list rebuilds). ``threads`` is 1: a single run runs on one
@@ -195,12 +216,9 @@ class _Stepper:
     def __init__(self, config: Config, packing: Packing):
         self.integrator = config.solver.integrator
         self.threads = SINGLE_RUN_THREADS
-        self.dimension = int(packing.position.shape[1])
-        # Verlet's accelerations carried between steps (RK4 carries none)
-        verlet_run = self.integrator == "verlet"
-        size = (6 * packing.size + dem.N_LEDGER if self.dimension == 3
-                else verlet.carry_size(packing.size))
-        self.carry = np.zeros(size if verlet_run else 0)
+        self.kernel = time_loop(self.integrator, packing.dimension)
+        # Verlet's accelerations carried between steps (they survive list rebuilds)
+        self.carry = np.zeros(carry_size(self.integrator, packing.dimension, packing.size))
 
     def saved(self) -> dict[str, np.ndarray]:
         return {"carry": self.carry}
@@ -210,31 +228,18 @@ class _Stepper:
 
     def __call__(self, state, step, contacts, bodies, options, sensing, schedule, reference,
                  outputs):
-        if self.dimension == 3:
-            from granchan.kernels import rk4_3, verlet3
-
-            if self.integrator == "verlet":
-                return verlet3.integrate3(state, self.carry, step, contacts, bodies, options,
-                                          sensing, schedule, reference, outputs)
-            return rk4_3.integrate3(state, step, contacts, bodies, options, sensing, schedule,
-                                   reference, outputs)
         if self.integrator == "verlet":
-            return verlet.integrate(state, self.carry, step, contacts, bodies, options, sensing,
-                                    schedule, reference, outputs)
-        return rk4.integrate(state, step, contacts, bodies, options, sensing, schedule,
-                             reference, outputs)
+            return self.kernel(state, self.carry, step, contacts, bodies, options, sensing,
+                               schedule, reference, outputs)
+        return self.kernel(state, step, contacts, bodies, options, sensing, schedule,
+                           reference, outputs)
 
 
 def kernels_cold(integrator: str, dimension: int = 2) -> bool:
     """Whether the time loop of ``integrator`` ("rk4" or "verlet") must be compiled before it
     runs: no machine code for it in this process and none in Numba's on-disk cache (no
     index, or one that the sources' content stamp makes stale: kernels/_jit.py)."""
-    if dimension == 3:
-        from granchan.kernels import rk4_3, verlet3
-
-        kernel = verlet3.integrate3 if integrator == "verlet" else rk4_3.integrate3
-    else:
-        kernel = verlet.integrate if integrator == "verlet" else rk4.integrate
+    kernel = time_loop(integrator, dimension)
     if kernel.overloads:
         return False
     cache_file = getattr(kernel._cache, "_cache_file", None)
@@ -259,7 +264,7 @@ def prepare(config: Config, packing: Packing | None = None) -> TimeLoop:
                         packing.wall_normal)
     sensing = dem.Sensing(sensor_slot, packing.position[:, 0].copy(), sensors)
 
-    dimension = int(packing.position.shape[1])
+    dimension = packing.dimension
     contacts = _Contacts(packing, config)
     contacts.rebuild(packing.position, *[np.empty(0)] * 4)
     if dimension == 3:  # orientations start at the identity (1, 0, 0, 0)
@@ -357,7 +362,7 @@ def result_of(loop: TimeLoop, states: dict[str, np.ndarray], sensor_force: np.nd
     dt, se, oe = r["dt"], r["sensor_every"], r["output_every"]
     status, message = status_of(loop)
     n = r["n"]
-    dimension = r.get("dimension", 2)
+    dimension = r["dimension"]
     tails = state_tails(dimension)
     states = {name: states.get(name, np.zeros((0, n, *tails[name]))) for name in STATE_NAMES}
     orientation = None

@@ -54,7 +54,7 @@ class FileSink:
     def __init__(self, stream: RunStream, loop: TimeLoop):
         self.stream, self.fields = stream, stream.fields
         self.n, self.n_sensors = loop.run["n"], len(loop.packing.sensors)
-        self.dimension = loop.run.get("dimension", 2)
+        self.dimension = loop.run["dimension"]
         self.every = loop.run["sensor_every"], loop.run["output_every"]
         self.initial_energy = loop.initial_energy
         # a state frame: 6 numbers a particle in 2D, 13 in 3D

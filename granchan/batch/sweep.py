@@ -268,7 +268,7 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
                 progress(point, done, len(points))
     solver = base.solver
     warm = functools.partial(warm_up, solver.integrator, solver.threads,
-                             int(base.resolved["geometry"].get("dimension") or 2))
+                             base.geometry.dimension)
     own = executor is None
     if own and tasks:
         if scheduler is None:

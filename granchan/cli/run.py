@@ -52,8 +52,7 @@ def run_experiment(config_path: Path, output: Path | None = None, overrides=(),
         for line in follower_notes(config_path.read_text(encoding="utf-8"),
                                    load_config(config_path), _given_keys(overrides)):
             console.print(line, soft_wrap=True, highlight=False, markup=False)
-        compile_kernels(config.solver.integrator,
-                        int(config.resolved["geometry"].get("dimension") or 2))
+        compile_kernels(config.solver.integrator, config.geometry.dimension)
     with step_progress(config.name, show_progress) as progress:
         result = run_to_file(config, path, resume=resume, progress=progress, command=again,
                              overwrite=overwrite)

@@ -147,7 +147,7 @@ def read_lammps_output(config: Config, folder: str | Path,
                                           folder / deck.SENSING_DUMP)
     else:
         sensor_force = np.zeros((len(sample_steps), 0))
-    dimension = deck.dimension_of(packing)
+    dimension = packing.dimension
     position, velocity, omega = read_states(folder / deck.STATE_DUMP, packing.size, state_steps,
                                             dimension)
     kinetic, rotation = read_energy(folder / deck.ENERGY_FILE, sample_steps, packing)

@@ -240,15 +240,10 @@ def sensing_beads(packing: Packing) -> np.ndarray:
     return np.unique(np.concatenate([sensors, *[np.asarray(n, np.int64) for n in near]]))
 
 
-def dimension_of(packing: Packing) -> int:
-    """2 or 3: the coordinates of a position (geometry.dimension)."""
-    return int(np.asarray(packing.position).shape[1])
-
-
 def simulation_box(packing: Packing, config: Config) -> np.ndarray:
     """[[xlo, xhi], [ylo, yhi]] (and [zlo, zhi] in 3D): the packing, the walls' points and
     a margin of travel."""
-    dim = dimension_of(packing)
+    dim = packing.dimension
     points = np.vstack([packing.position, packing.wall_point.reshape(-1, dim)])
     speed = float(np.abs(packing.velocity).max()) if packing.size else 0.0
     margin = 4.0 * float(packing.radius.max()) + 2.0 * speed * config.solver.duration
@@ -265,7 +260,7 @@ def write_data(path: Path, packing: Packing, types: np.ndarray, n_types: int,
     spin's three components come from the packing.
     """
     density = packing.mass / (4.0 / 3.0 * math.pi * packing.radius**3)
-    three = dimension_of(packing) == 3
+    three = packing.dimension == 3
     z_box = f"{num(box[2, 0])} {num(box[2, 1])}" if three else "-0.5 0.5"
     lines = ["granchan packing (granchan lammps)", "", f"{packing.size} atoms",
              f"{n_types} atom types", "",
@@ -349,7 +344,7 @@ def deck_text(config: Config, packing: Packing, types: np.ndarray, materials) ->
     header = [f"# granchan lammps: {config.name} ({config.source})",
               "# granchan's model in LAMMPS (docs/lammps.md). Where it cannot be exact:"]
     header += [f"#  - {note}" for note in model_differences(config, packing)]
-    three = dimension_of(packing) == 3
+    three = packing.dimension == 3
     if three:
         header.append("#  - 3D: LAMMPS tracks no orientation (the run's orientation and angle "
                       "are NaN).")

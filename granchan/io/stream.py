@@ -45,7 +45,7 @@ def output_choices(config) -> tuple[tuple[str, ...], str]:
     """(state fields, compression) of a config's [output] (defaults: all fields, none).
     In 3D "angle" in output.fields means the orientation (what 3D has in its place)."""
     output = config.resolved.get("output", {})
-    dimension = int(config.resolved["geometry"].get("dimension") or 2)
+    dimension = config.geometry.dimension
     known = state_fields(dimension)
     fields = list(output.get("fields") or known)
     if dimension == 3:
@@ -74,7 +74,7 @@ class RunStream:
         """Write the static datasets of ``packing`` and the empty growing ones into ``f``."""
         filters = {} if compression == "none" else {"compression": compression}
         n, n_sensors = packing.size, len(packing.sensors)
-        dimension = int(packing.position.shape[1])
+        dimension = packing.dimension
 
         def put(name, data, units):
             ds = f.create_dataset(name, data=np.asarray(data), track_times=False)

@@ -59,7 +59,7 @@ def precompress(packing: Packing, config: Config) -> Packing:
     force, displacement = pre.get("force") or 0.0, pre.get("displacement") or 0.0
     if packing.static_load > 0.0 or (force == 0.0 and displacement == 0.0):
         return packing
-    if packing.position.shape[1] == 3:  # a planar kind in space: relaxed in its plane
+    if packing.dimension == 3:  # a planar kind in space: relaxed in its plane
         return lift_to_space(precompress(_flattened(packing, config), config))
     end = _end_wall(packing, config)
     stop_x = float(np.min(packing.position[1:, 0] - packing.radius[1:]))
