@@ -302,6 +302,13 @@ def store_energy(state, at, mass, inertia, elastic, spring, energy):
         vy = state[at.velocity + 2 * p + 1]
         kinetic += 0.5 * mass[p] * (vx * vx + vy * vy)
         rotation += 0.5 * inertia[p] * state[at.omega + p] * state[at.omega + p]
+    fill_energy(state, at, kinetic, rotation, elastic, spring, energy)
+
+
+@jit
+def fill_energy(state, at, kinetic, rotation, elastic, spring, energy):
+    """energy (N_ENERGY,) [J] <- KE, KE_rot, PE, E_s and the ledger terms carried in
+    ``state`` (the 2D and 3D samples' common part: kernels/record3.py)."""
     energy[0] = kinetic
     energy[1] = rotation
     energy[2] = elastic
@@ -319,10 +326,32 @@ def record_step(state, step, at, schedule, probe, outputs):
     stored and the reason (NOT_FINITE, OVERLAP, LEDGER) is returned, else
     DONE. outputs.initial_energy[0] is set at step 0.
     """
-    front, back, energy, worst = probe
+    status = record_sample(step, schedule, probe, outputs)
+    if status != DONE:
+        return status
     # (arrays taken out of the tuples once: an attribute access inside a loop
     # would count references on every pass)
-    sensor_force, energy_out, position, velocity, angle, omega, initial_energy = outputs
+    _, _, position, velocity, angle, omega, _ = outputs
+    if step % schedule.output_every == 0:
+        row = step // schedule.output_every - schedule.state_row0
+        pos, vel = at.position, at.velocity
+        for p in range(angle.shape[1]):
+            position[row, p, 0] = state[pos + 2 * p]
+            position[row, p, 1] = state[pos + 2 * p + 1]
+            velocity[row, p, 0] = state[vel + 2 * p]
+            velocity[row, p, 1] = state[vel + 2 * p + 1]
+            angle[row, p] = state[at.angle + p]
+            omega[row, p] = state[at.omega + p]
+    return DONE
+
+
+@jit
+def record_sample(step, schedule, probe, outputs):
+    """Store step ``step``'s sensor forces and energy sample if it is a sample step, and
+    check stability there: NOT_FINITE, OVERLAP, LEDGER or DONE (the 2D and 3D loops'
+    common part: :func:`record_step`, kernels/record3.py)."""
+    front, back, energy, worst = probe
+    sensor_force, energy_out, _, _, _, _, initial_energy = outputs
     if step % schedule.sensor_every == 0:
         row = step // schedule.sensor_every - schedule.sample_row0
         for s in range(front.shape[0]):
@@ -339,16 +368,6 @@ def record_step(state, step, at, schedule, probe, outputs):
         if initial_energy[0] > 0.0 and abs(total_energy - initial_energy[0]) \
                 > schedule.ledger_tolerance * initial_energy[0]:
             return LEDGER
-    if step % schedule.output_every == 0:
-        row = step // schedule.output_every - schedule.state_row0
-        pos, vel = at.position, at.velocity
-        for p in range(angle.shape[1]):
-            position[row, p, 0] = state[pos + 2 * p]
-            position[row, p, 1] = state[pos + 2 * p + 1]
-            velocity[row, p, 0] = state[vel + 2 * p]
-            velocity[row, p, 1] = state[vel + 2 * p + 1]
-            angle[row, p] = state[at.angle + p]
-            omega[row, p] = state[at.omega + p]
     return DONE
 
 

@@ -50,6 +50,36 @@ from granchan.kernels._jit import jit
 
 
 @jit(forceinline=True)
+def normal_law(overlap, rate_n, history, hertz, cn_coef, yield_overlap, yield_force,
+               plastic_slope, recovery, truncate, thornton):
+    """The normal part of a touching contact's law (Eqs 3, 5), the 2D and 3D laws' own
+    (kernels/law3.py): overlap d > 0 [m], rate_n = d_n' [m/s], the history and the
+    coefficient row; with ``truncate`` the history is raised to d. ``thornton`` False
+    (a constant at the call site) leaves out Thornton's branch.
+
+    Returns sqrt(d), the damper's (elastic overlap)^0.25, f_n (never pulling) and the
+    elastic force F_e [N], PE [J], the history [m] and the normal damping and plastic
+    work rates [W].
+    """
+    root = math.sqrt(overlap)
+    # Hertz (d_y = inf): F_e = A d^1.5, d_e = d, PE = 2/5 A d^2.5, the same bits as ever
+    if thornton:
+        f_elastic, elastic_overlap, elastic, plastic_factor = plastic.normal_elastic(
+            overlap, history, hertz, yield_overlap, yield_force, plastic_slope, recovery)
+    else:
+        f_elastic, elastic_overlap, elastic, plastic_factor = plastic.hertz_elastic(overlap,
+                                                                                    hertz)
+    rate_pl = plastic_factor * rate_n
+    if truncate:
+        history = overlap if overlap > history else history
+    quarter = math.sqrt(math.sqrt(elastic_overlap))  # the damper sees the elastic overlap
+    f_normal = f_elastic + cn_coef * quarter * rate_n
+    f_normal = 0.0 if f_normal < 0.0 else f_normal  # a contact never pulls
+    rate_dn = (f_normal - f_elastic) * rate_n
+    return root, quarter, f_normal, f_elastic, elastic, history, rate_dn, rate_pl
+
+
+@jit(forceinline=True)
 def contact_law(overlap, nx, ny, rvx, rvy, spin, slip, history, hertz, k_coef, cn_coef,
                 ct_coef, mu, yield_overlap, yield_force, plastic_slope, recovery, coulomb_total,
                 truncate, branch_free, thornton=True):
@@ -77,21 +107,9 @@ def contact_law(overlap, nx, ny, rvx, rvy, spin, slip, history, hertz, k_coef, c
     tx = -ny
     ty = nx
     rate_n = rvx * nx + rvy * ny
-    root = math.sqrt(overlap)
-    # Hertz (d_y = inf): F_e = A d^1.5, d_e = d, PE = 2/5 A d^2.5, the same bits as ever
-    if thornton:
-        f_elastic, elastic_overlap, elastic, plastic_factor = plastic.normal_elastic(
-            overlap, history, hertz, yield_overlap, yield_force, plastic_slope, recovery)
-    else:
-        f_elastic, elastic_overlap, elastic, plastic_factor = plastic.hertz_elastic(overlap,
-                                                                                    hertz)
-    rate_pl = plastic_factor * rate_n
-    if truncate:
-        history = overlap if overlap > history else history
-    quarter = math.sqrt(math.sqrt(elastic_overlap))  # the damper sees the elastic overlap
-    f_normal = f_elastic + cn_coef * quarter * rate_n
-    f_normal = 0.0 if f_normal < 0.0 else f_normal  # a contact never pulls
-    rate_dn = (f_normal - f_elastic) * rate_n
+    root, quarter, f_normal, f_elastic, elastic, history, rate_dn, rate_pl = normal_law(
+        overlap, rate_n, history, hertz, cn_coef, yield_overlap, yield_force, plastic_slope,
+        recovery, truncate, thornton)
     # tangential part, only with K > 0: a branch in the scalar kernels (most
     # contacts of many models have no K), a select of zeros with ``branch_free``
     tangential = k_coef > 0.0

@@ -1,7 +1,7 @@
 """The contact law in 3D: the 2D law's normal part, a 3-vector Mindlin spring.
 
 The normal part (Hertz or Thornton, Tsuji's damper, never pulling) is the
-2D law's, line for line (:mod:`granchan.kernels.law`, :mod:`plastic`). The
+2D law's own ``law.normal_law`` (:mod:`granchan.kernels.law`, :mod:`plastic`). The
 tangential part is the 2D one with its scalar d_t made a 3-vector xi that
 lives in the contact's tangent plane (docs/model.md, "3D"):
 
@@ -33,7 +33,7 @@ counting on every call.
 import math
 import sys
 
-from granchan.kernels import _jit, plastic
+from granchan.kernels import _jit, law, plastic
 from granchan.kernels._jit import jit
 
 
@@ -79,16 +79,9 @@ def contact_law3(overlap, inverse_distance, nx, ny, nz, rvx, rvy, rvz, wx, wy, w
     energies PE and E_s [J], the history [m] and the plastic work rate [W].
     """
     rate_n = rvx * nx + rvy * ny + rvz * nz
-    root = math.sqrt(overlap)
-    f_elastic, elastic_overlap, elastic, plastic_factor = plastic.normal_elastic(
-        overlap, history, hertz, yield_overlap, yield_force, plastic_slope, recovery)
-    rate_pl = plastic_factor * rate_n
-    if truncate:
-        history = overlap if overlap > history else history
-    quarter = math.sqrt(math.sqrt(elastic_overlap))  # the damper sees the elastic overlap
-    f_normal = f_elastic + cn_coef * quarter * rate_n
-    f_normal = 0.0 if f_normal < 0.0 else f_normal  # a contact never pulls
-    rate_dn = (f_normal - f_elastic) * rate_n
+    root, quarter, f_normal, f_elastic, elastic, history, rate_dn, rate_pl = law.normal_law(
+        overlap, rate_n, history, hertz, cn_coef, yield_overlap, yield_force, plastic_slope,
+        recovery, truncate, True)
     fx = f_normal * nx
     fy = f_normal * ny
     fz = f_normal * nz
@@ -182,5 +175,5 @@ def slip_rate3(nx, ny, nz, inverse_distance, rvx, rvy, rvz, wx, wy, wz, sx, sy, 
     return vtx - nx * turn, vty - ny * turn, vtz - nz * turn
 
 
-# these helpers compile in plastic's: their cache must follow its file
-_jit.stamp_with_sources(globals(), plastic, _jit, sys.modules[__name__])
+# these helpers compile in law's and plastic's: their cache must follow those files
+_jit.stamp_with_sources(globals(), law, plastic, _jit, sys.modules[__name__])

@@ -8,11 +8,9 @@ normalisation and rates (:mod:`granchan.kernels.dem3` has the layout).
 import math
 import sys
 
-import numpy as np
-
 from granchan.kernels import _jit, dem, law, plastic
 from granchan.kernels._jit import jit
-from granchan.kernels.dem import DONE, N_LEDGER
+from granchan.kernels.dem import DONE
 
 
 @jit
@@ -56,19 +54,14 @@ def store_energy3(state, at, mass, inertia, elastic, spring, energy):
             spin_sq += state[at.omega + 3 * p + a] ** 2
         kinetic += 0.5 * mass[p] * speed_sq
         rotation += 0.5 * inertia[p] * spin_sq
-    energy[0] = kinetic
-    energy[1] = rotation
-    energy[2] = elastic
-    energy[3] = spring
-    for k in range(N_LEDGER):
-        energy[4 + k] = state[at.ledger + k]
+    dem.fill_energy(state, at, kinetic, rotation, elastic, spring, energy)
 
 
 @jit
 def record_step3(state, step, at, schedule, probe, outputs):
     """Store step ``step``'s sample and state, as :func:`dem.record_step` does in 2D; the
     orientations are stored normalised."""
-    status = dem.record_step(state, step, at, schedule, probe, _no_states(outputs))
+    status = dem.record_sample(step, schedule, probe, outputs)
     if status != DONE or step % schedule.output_every != 0:
         return status
     position, velocity, orientation, omega = (outputs.position, outputs.velocity,
@@ -85,14 +78,6 @@ def record_step3(state, step, at, schedule, probe, outputs):
         for a in range(4):
             orientation[row, p, a] = state[q + a] / size
     return DONE
-
-
-@jit
-def _no_states(outputs):
-    """``outputs`` with empty state arrays, so that dem.record_step stores the sample only."""
-    empty = np.zeros((0, 0, 2))
-    return dem.Outputs(outputs.sensor_force, outputs.energy, empty, empty,
-                       np.zeros((0, 0)), np.zeros((0, 0)), outputs.initial_energy)
 
 
 @jit(inline="always")
