@@ -119,7 +119,9 @@ def oblique_cases(quick: bool = False, plots: dict | None = None) -> list[Case]:
 
 
 
-WALL_IMPACT_3D = """
+# a 3D run of one sphere at the origin struck against {body} (a wall or a second sphere),
+# undamped, in gross sliding; vectors as TOML arrays (:func:`_toml`)
+IMPACT_3D = """
 [geometry]
 kind = "particles"
 dimension = 3
@@ -127,10 +129,7 @@ dimension = 3
 position = [0.0, 0.0, 0.0]
 velocity = {velocity}
 omega = {omega}
-[[geometry.wall]]
-point = {point}
-normal = {normal}
-rigid = true
+{body}
 [contact]
 friction = {friction!r}
 axial_damping = 0.0
@@ -145,6 +144,19 @@ output_every = 100
 """
 
 
+def _toml(vector) -> str:
+    """A 3-vector as a TOML array of floats."""
+    return "[" + ", ".join(repr(float(x)) for x in vector) + "]"
+
+
+def _impact3(velocity, omega, body: str, contact_time: float):
+    """The run of :data:`IMPACT_3D` at t_c / STEPS_PER_CONTACT for 1.3 t_c."""
+    text = IMPACT_3D.format(velocity=_toml(velocity), omega=_toml(omega), body=body,
+                            friction=FRICTION, dt=contact_time / STEPS_PER_CONTACT,
+                            duration=1.3 * contact_time)
+    return simulate(load_config(text=text))
+
+
 def oblique3_cases(quick: bool = False) -> list[Case]:
     """Test 6 in 3D: a sphere spinning about x, y and z strikes a tilted wall in gross
     sliding; every component of the rebound against the vector closed form."""
@@ -154,7 +166,6 @@ def oblique3_cases(quick: bool = False) -> list[Case]:
     along /= np.linalg.norm(along)
     spins = [(30.0, -20.0, 40.0)] if quick else [(30.0, -20.0, 40.0), (-60.0, 10.0, 25.0)]
     contact_time = theory.hertz_impact(1.0, theory.effective_modulus(e, nu), r, m)[2]
-    dt = float(contact_time / STEPS_PER_CONTACT)
     why = ("exact in gross sliding, as the 2D rows; the time step (measured 1e-9); "
            "components across the slip line: round-off")
     rows = []
@@ -166,12 +177,9 @@ def oblique3_cases(quick: bool = False) -> list[Case]:
         assert np.linalg.norm(slip) > 7 * FRICTION * v_n  # gross sliding throughout
         s = slip / np.linalg.norm(slip)
         roll = np.cross(normal, s)
-        vector = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731
-        text = WALL_IMPACT_3D.format(velocity=vector(velocity), omega=vector(w0),
-                                     point=vector(-r * normal), normal=vector(normal),
-                                     friction=FRICTION, dt=dt,
-                                     duration=1.3 * float(contact_time))
-        run = simulate(load_config(text=text))
+        wall = (f"[[geometry.wall]]\npoint = {_toml(-r * normal)}\n"
+                f"normal = {_toml(normal)}\nrigid = true")
+        run = _impact3(velocity, w0, wall, float(contact_time))
         v1, w1 = run.velocity[-1, 0], run.omega[-1, 0]
         tangential = velocity + v_n * normal  # (the tangential part of the velocity)
         label = f"3D, spin {tuple(int(x) for x in spin)} rad/s, 60 deg on a (1, 2, 2)/3 wall"
@@ -195,30 +203,6 @@ def oblique3_cases(quick: bool = False) -> list[Case]:
     return rows
 
 
-PAIR_IMPACT_3D = """
-[geometry]
-kind = "particles"
-dimension = 3
-[[geometry.particle]]
-position = [0.0, 0.0, 0.0]
-velocity = {velocity}
-omega = {omega}
-[[geometry.particle]]
-position = {other}
-omega = {other_omega}
-[contact]
-friction = {friction!r}
-axial_damping = 0.0
-rotational_damping = 0.0
-[sensors]
-beads = []
-[solver]
-dt = {dt!r}
-duration = {duration!r}
-output_every = 100
-"""
-
-
 def pair_cases(quick: bool = False) -> list[Case]:
     """Test 7 in 3D: a sphere spinning about x, y and z strikes an identical sphere, also
     spinning, obliquely, in gross sliding; the rebound against the impulse closed form."""
@@ -237,12 +221,9 @@ def pair_cases(quick: bool = False) -> list[Case]:
     impulse = g_n  # J_n / m for identical spheres, e = 1: (1 + e) m* g_n / m
     contact_time = float(theory.hertz_impact(g_n, theory.effective_modulus(e, nu) / 2, r / 2,
                                              m / 2)[2])
-    dt = contact_time / STEPS_PER_CONTACT
-    vector = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731
-    text = PAIR_IMPACT_3D.format(velocity=vector(velocity), omega=vector(w_a),
-                                 other=vector(2 * r * normal), other_omega=vector(w_b),
-                                 friction=FRICTION, dt=dt, duration=1.3 * contact_time)
-    run = simulate(load_config(text=text))
+    other = (f"[[geometry.particle]]\nposition = {_toml(2 * r * normal)}\n"
+             f"omega = {_toml(w_b)}")
+    run = _impact3(velocity, w_a, other, contact_time)
     v_a, v_b = run.velocity[-1, 0], run.velocity[-1, 1]
     spin_a = run.omega[-1, 0]
     turn = 5.0 * FRICTION * impulse / (2.0 * r)  # |delta w| of each sphere: mu J_n R / I
