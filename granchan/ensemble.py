@@ -62,7 +62,7 @@ log = logging.getLogger(__name__)
 def simulate_many(configs: Sequence[Config], threads: int = 1, *,
                   say_alone: bool = True, stop: Callable[[], bool] | None = None,
                   store=None, progress: Callable[[float, int], None] | None = None,
-                  packings: Sequence | None = None) -> list[Run]:
+                  packings: Sequence | None = None, sinks: Sequence | None = None) -> list[Run]:
     """One Run per config, in order (see the module docstring).
 
     say_alone: log (a warning on this module's logger) which configs run one by one
@@ -85,6 +85,12 @@ def simulate_many(configs: Sequence[Config], threads: int = 1, *,
     counting a running batch's members by the share of their steps taken.
     packings: per config, (packing, precompressed packing) as a plan already built them
     (granchan.batch.groups), or None to build them here.
+    sinks: per config, where its rows go as the batch runs
+    (:class:`granchan.io.member_file.MemberFile`: ``start``, ``resume``,
+    ``append_samples``, ``append_states``, ``take``, ``energy``, ``flush``), so a
+    batch holds one chunk of rows, not the run, and its checkpoint holds none; the
+    Runs returned then hold only their energy rows (a member that ran alone: all its
+    rows, also handed to its sink). None: the rows in memory, in the Runs.
     """
     configs = list(configs)
     results: list[Run | None] = [None] * len(configs)
@@ -117,8 +123,10 @@ def simulate_many(configs: Sequence[Config], threads: int = 1, *,
         if stop is not None and stop():
             raise Interrupted(f"interrupted: {tally.finished} of {len(configs)} runs finished")
         results[index] = simulate(config, packing=raw)
+        if sinks is not None:
+            sinks[index].take(results[index])
         tally.add(1.0)
-    run = functools.partial(_run_batch, stop=stop, store=store, tally=tally)
+    run = functools.partial(_run_batch, stop=stop, store=store, tally=tally, sinks=sinks)
     if threads > 1 and len(batches) > 1:
         with ThreadPoolExecutor(min(threads, len(batches))) as pool:
             outcomes = list(pool.map(run, batches))
@@ -127,12 +135,15 @@ def simulate_many(configs: Sequence[Config], threads: int = 1, *,
     if not all(done for _, done in outcomes):
         if store is not None:  # (the finished ones too: the rerun takes them as they are)
             for batch, _ in outcomes:
+                for sink in batch.sinks or ():
+                    sink.flush()
                 store.save(batch.configs, *batch.saved())
         kept = " (every batch checkpointed)" if store is not None else ""
         raise Interrupted(f"interrupted: {tally.finished} of {len(configs)} runs finished"
                           f"{kept}")
     for members, (batch, _) in zip(batches, outcomes):
-        for (index, *_), result in zip(members, batch.results()):
+        energies = None if sinks is None else [sink.energy() for sink in batch.sinks]
+        for (index, *_), result in zip(members, batch.results(energies)):
             results[index] = result
         if store is not None:
             store.discard(batch.configs)
@@ -169,19 +180,26 @@ class _Tally:
             self.progress(min(self.done + sum(self.shares.values()), self.total), self.total)
 
 
-def _run_batch(members: list, *, stop=None, store=None, tally=None) -> tuple["_Batch", bool]:
+def _run_batch(members: list, *, stop=None, store=None, tally=None,
+               sinks=None) -> tuple["_Batch", bool]:
     """A batch of members, (index, config, raw packing, packing) each, built on the thread
-    that runs it, from ``store``'s checkpoint where it has one; (the batch, whether it
-    finished) (not: ``stop`` said so)."""
+    that runs it, from ``store``'s checkpoint where it has one (its sinks keeping the
+    rows it counts); (the batch, whether it finished) (not: ``stop`` said so)."""
     configs = [config for _, config, _, _ in members]
     packings = [packing for *_, packing in members]
-    batch = _Batch(configs, packings)
+    lane_sinks = None if sinks is None else [sinks[index] for index, *_ in members]
+    batch = _Batch(configs, packings, lane_sinks)
     saved = store.load(configs) if store is not None else None
     if saved is not None:
         try:
             batch.restore(*saved)
-        except (KeyError, ValueError):  # not this batch's layout: start again
-            batch = _Batch(configs, packings)
+            for sink, (samples, states) in zip(lane_sinks or (), batch.lane_rows):
+                sink.resume(int(states), int(samples))
+        except (KeyError, ValueError, OSError):  # not this batch's layout: start again
+            batch, saved = _Batch(configs, packings, lane_sinks), None
+    if saved is None:
+        for sink, packing in zip(lane_sinks or (), packings):
+            sink.start(packing)
     last = [time.monotonic()]
 
     def on_chunk(b):
@@ -189,6 +207,8 @@ def _run_batch(members: list, *, stop=None, store=None, tally=None) -> tuple["_B
             tally.share(b)
         interval = getattr(store, "interval", 0)
         if interval > 0 and time.monotonic() - last[0] >= interval and not b.finished:
+            for sink in lane_sinks or ():  # (the rows the checkpoint counts are on disk)
+                sink.flush()
             store.save(configs, *b.saved())
             last[0] = time.monotonic()
 

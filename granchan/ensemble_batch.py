@@ -36,12 +36,14 @@ def _aligned(array: np.ndarray) -> np.ndarray:
     return copy
 
 
+BUFFER_BYTES = 64 << 20  # a streamed batch's rows held between appends (all lanes)
+
 
 class Batch:
     """One group's lanes: their shared lists, fields, outputs and the time loop."""
 
-    def __init__(self, configs: list[Config], packings: list[Packing]):
-        self.configs, self.packings = configs, packings
+    def __init__(self, configs: list[Config], packings: list[Packing], sinks=None):
+        self.configs, self.packings, self.sinks = configs, packings, sinks
         self.contacts = [_Contacts(p, c) for p, c in zip(packings, configs)]
         first, solver = packings[0], configs[0].solver
         self.n, self.width = first.size, len(configs)
@@ -49,7 +51,7 @@ class Batch:
         self.schedule = dem.Schedule(solver.dt, self.total_steps, self.total_steps,
                                      solver.sensor_every, solver.output_every,
                                      (0.5 * self.contacts[0].skin) ** 2, OVERLAP_LIMIT,
-                                     LEDGER_TOLERANCE, 0, 0)  # rows from 0: whole-run outputs
+                                     LEDGER_TOLERANCE, 0, 0)
         sensors = np.asarray(first.sensors)
         self.sensor_slot = np.full(self.n, -1, np.int64)
         self.sensor_slot[sensors] = np.arange(len(sensors))
@@ -58,10 +60,16 @@ class Batch:
         n_samples = self.total_steps // solver.sensor_every + 1
         n_states = self.total_steps // solver.output_every + 1
         zeros = ensemble.zeros  # (on pages of their own: another thread's batch shares none)
-        self.outputs = ensemble.LaneOutputs(
-            zeros((width, n_samples, self.n_sensors)), zeros((width, n_samples, dem.N_ENERGY)),
-            zeros((width, n_states, n, 2)), zeros((width, n_states, n, 2)),
-            zeros((width, n_states, n)), zeros((width, n_states, n)), zeros(width))
+        # rows recorded so far: by the running lanes, and by each lane (a stopped one's stay)
+        self.samples = self.states = 0
+        self.lane_rows = np.zeros((width, 2), np.int64)
+        self.initial_energy = zeros(width)
+        self.outputs = None
+        if sinks is None:  # in memory: the whole run's rows
+            self._buffers(n_samples, n_states)
+        else:  # streamed: chunk buffers of at most BUFFER_BYTES, their rows handed to sinks
+            self.frames = max(1, BUFFER_BYTES // (48 * n * width))
+            self.rows = max(1, BUFFER_BYTES // (8 * (self.n_sensors + dem.N_ENERGY) * width))
         self.lanes = ensemble.Lanes(zeros(width, np.int64), zeros(width, np.int64),
                                     zeros(width))
         self.lanes.status[:] = ensemble.RUNNING
@@ -200,8 +208,7 @@ class Batch:
             if stop is not None and stop():
                 return False
             began, start = time.perf_counter(), self.step
-            schedule = self.schedule._replace(
-                step_end=min(self.step + pace.steps, self.total_steps))
+            schedule = self._chunk_schedule(pace.steps)
             if self.verlet:
                 status, self.step = ensemble.integrate_verlet(
                     self.step, self.state, *self.scratch, self.carry, self.verlet_scratch,
@@ -214,15 +221,74 @@ class Batch:
                     self.pair_plastic, self.wall_plastic, self.topology, options,
                     schedule, *self.reference, self.outputs, self.lanes, self.probe)
             pace.observe(self.step - start, time.perf_counter() - began)
+            self._commit()
             if status == dem.REBUILD:
                 self._rebuild()
             if on_chunk is not None:
                 on_chunk(self)
         return True
 
-    def results(self) -> list[Run]:
-        """Each lane's Run, once :meth:`run` is done."""
-        return [self._result(b) for b in range(self.width)]
+    def _chunk_schedule(self, steps: int) -> dem.Schedule:
+        """The next chunk's schedule: at most ``steps`` steps; streamed, also no more rows
+        than the buffers hold (FileSink's limit), recorded from the rows so far."""
+        step_end = min(self.step + steps, self.total_steps)
+        if self.sinks is None:
+            return self.schedule._replace(step_end=step_end)
+        se, oe = self.schedule.sensor_every, self.schedule.output_every
+        step_end = max(self.step + 1, min(step_end, (self.states + self.frames) * oe - 1,
+                                          (self.samples + self.rows) * se - 1))
+        step_end = min(step_end, self.total_steps)
+        self._buffers(step_end // se - self.samples + 1, step_end // oe - self.states + 1)
+        return self.schedule._replace(step_end=step_end, sample_row0=self.samples,
+                                      state_row0=self.states)
+
+    def _buffers(self, sample_rows: int, state_rows: int) -> None:
+        """Outputs of at least so many sample and state rows per lane (kept if they are)."""
+        out = self.outputs
+        if out is not None:
+            if out.energy.shape[1] >= sample_rows and out.angle.shape[1] >= state_rows:
+                return
+            sample_rows = max(sample_rows, out.energy.shape[1])
+            state_rows = max(state_rows, out.angle.shape[1])
+        zeros, n, width = ensemble.zeros, self.n, self.width
+        self.outputs = ensemble.LaneOutputs(
+            zeros((width, sample_rows, self.n_sensors)),
+            zeros((width, sample_rows, dem.N_ENERGY)), zeros((width, state_rows, n, 2)),
+            zeros((width, state_rows, n, 2)), zeros((width, state_rows, n)),
+            zeros((width, state_rows, n)), self.initial_energy)
+
+    def _commit(self) -> None:
+        """Streamed: hand each lane's rows recorded in the last chunk to its sink
+        (``append_samples(sensor_force, energy)``, ``append_states({name: rows})``, as
+        :class:`granchan.io.stream.RunStream`). The rows end where TimeLoop's do: RK4
+        records a step before taking it (and the last step), Verlet after; a lane that
+        stopped keeps the rows before its unstable step."""
+        if self.sinks is None:
+            return
+        se, oe = self.schedule.sensor_every, self.schedule.output_every
+        end = self.step + 1 if self.verlet or self.step >= self.total_steps else self.step
+        out = self.outputs
+        for b, sink in enumerate(self.sinks):
+            lane_end = end if self.lanes.status[b] == ensemble.RUNNING else \
+                min(end, int(self.lanes.stopped[b]))
+            samples, states = -(-lane_end // se), -(-lane_end // oe)
+            had_samples, had_states = (int(k) for k in self.lane_rows[b])
+            if samples > had_samples:
+                rows = slice(had_samples - self.samples, samples - self.samples)
+                sink.append_samples(out.sensor_force[b, rows], out.energy[b, rows])
+            if states > had_states:
+                rows = slice(had_states - self.states, states - self.states)
+                sink.append_states({"position": out.position[b, rows],
+                                    "velocity": out.velocity[b, rows],
+                                    "angle": out.angle[b, rows], "omega": out.omega[b, rows]})
+            self.lane_rows[b] = max(samples, had_samples), max(states, had_states)
+        self.samples, self.states = -(-end // se), -(-end // oe)
+
+    def results(self, energies: list | None = None) -> list[Run]:
+        """Each lane's Run, once :meth:`run` is done. Streamed: give each lane's energy
+        rows (samples, N_ENERGY) as read back; the Runs then hold no other rows."""
+        return [self._result(b, None if energies is None else energies[b])
+                for b in range(self.width)]
 
     @property
     def finished(self) -> bool:
@@ -242,17 +308,22 @@ class Batch:
         for prefix, group in parts.items():
             arrays.update({f"{prefix}/{name}": value
                            for name, value in zip(group._fields, group)})
-        # the outputs' rows up to this step (the rest are still zeros)
-        solver = self.configs[0].solver
-        rows = {"sensor_force": self.step // solver.sensor_every + 1,
-                "energy": self.step // solver.sensor_every + 1}
-        for name, value in zip(self.outputs._fields, self.outputs):
-            arrays[f"outputs/{name}"] = value if value.ndim == 1 else \
-                value[:, :rows.get(name, self.step // solver.output_every + 1)]
+        arrays["outputs/initial_energy"] = self.initial_energy
+        counters = {"step": self.step, "width": self.width}
+        if self.sinks is not None:  # streamed: the rows are in the sinks; how many each has
+            arrays["lane_rows"] = self.lane_rows
+            counters.update(samples=self.samples, states=self.states)
+        else:  # the outputs' rows up to this step (the rest are still zeros)
+            solver = self.configs[0].solver
+            rows = {"sensor_force": self.step // solver.sensor_every + 1,
+                    "energy": self.step // solver.sensor_every + 1}
+            for name, value in zip(self.outputs._fields[:-1], self.outputs[:-1]):
+                arrays[f"outputs/{name}"] = \
+                    value[:, :rows.get(name, self.step // solver.output_every + 1)]
         if self.plastic:
             arrays["pair_history"] = self.pair_plastic.history
             arrays["wall_history"] = self.wall_plastic.history
-        return arrays, {"step": self.step, "width": self.width}
+        return arrays, counters
 
     def restore(self, arrays: dict[str, np.ndarray], counters: dict) -> None:
         """Continue from what :meth:`saved` returned (bit for bit): every array copied
@@ -262,7 +333,12 @@ class Batch:
                 value = arrays[f"{prefix}/{name}"]
                 target[(slice(None), slice(0, value.shape[1])) if value.ndim > 1 else ...] = value
         self.step = int(counters["step"])
-        into(self.outputs, "outputs")
+        if self.sinks is not None:  # (the caller keeps only these rows of each sink)
+            self.lane_rows[:] = arrays["lane_rows"]
+            self.samples, self.states = int(counters["samples"]), int(counters["states"])
+            self.initial_energy[:] = arrays["outputs/initial_energy"]
+        else:
+            into(self.outputs, "outputs")
         into(self.lanes, "lanes")
         if self.verlet:
             into(self.carry, "carry")
@@ -282,14 +358,20 @@ class Batch:
                 and np.array_equal(self.wall_keys, arrays["wall_keys"])):
             raise ValueError("the checkpoint's contact lists are not this batch's")
 
-    def _result(self, b: int) -> Run:
+    def _result(self, b: int, energy: np.ndarray | None = None) -> Run:
         out, config = self.outputs, self.configs[b]
         status = int(self.lanes.status[b])
         status, step = (dem.DONE, self.total_steps) if status == ensemble.RUNNING else \
             (status, int(self.lanes.stopped[b]))
-        lane = dem.Outputs(out.sensor_force[b], out.energy[b], out.position[b],
-                           out.velocity[b], out.angle[b], out.omega[b],
-                           out.initial_energy[b:b + 1])
+        if energy is None:
+            lane = dem.Outputs(out.sensor_force[b], out.energy[b], out.position[b],
+                               out.velocity[b], out.angle[b], out.omega[b],
+                               out.initial_energy[b:b + 1])
+        else:  # streamed: the rows are in the sink
+            n = self.n
+            lane = dem.Outputs(np.zeros((0, self.n_sensors)), energy, np.zeros((0, n, 2)),
+                               np.zeros((0, n, 2)), np.zeros((0, n)), np.zeros((0, n)),
+                               self.initial_energy[b:b + 1])
         threads = max(1, min(config.solver.threads, numba.config.NUMBA_NUM_THREADS))
         return run_result(self.packings[b], config, status, step, lane,
                           float(self.lanes.deepest[b]), int(self.rebuilds[b]),

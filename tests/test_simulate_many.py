@@ -301,3 +301,80 @@ def test_a_checkpoint_of_other_members_is_not_taken(tmp_path):
         simulate_many(runs, stop=lambda: True, store=store)
     other = configs(extra=["striker.velocity=0.6"])
     assert store.load(runs) is not None and store.load(other) is None
+
+
+# --- streamed members: rows handed to run files as the batch runs -----------------------
+def _member_files(tmp_path, runs, tag=""):
+    from granchan.io.member_file import MemberFile
+
+    return [MemberFile(tmp_path / f"m{tag}{k}.h5", c) for k, c in enumerate(runs)]
+
+
+def assert_same_file(path, alone):
+    from granchan.io.runfile import read_run
+
+    read = read_run(path)
+    assert read.status == alone.status and read.steps == alone.steps
+    assert read.rebuilds == alone.rebuilds and read.closure_error == alone.closure_error
+    for name in FIELDS:
+        assert np.array_equal(getattr(alone, name), getattr(read, name)), name
+    for term, series in alone.energy.items():
+        assert np.array_equal(series, read.energy[term]), term
+
+
+@pytest.mark.parametrize("variant", [
+    [], ["solver.integrator=verlet"], ["contact.normal=thornton", "material.yield_pressure=1e9"],
+], ids=["rk4", "verlet", "thornton"])
+def test_streamed_members_write_their_single_runs_files(tmp_path, monkeypatch, variant):
+    """Chunk buffers of a few rows (many appends, each member's own end, an unstable
+    member's rows stopping before its bad step): every member's file holds its single
+    run's rows bit for bit."""
+    from granchan import ensemble_batch
+
+    monkeypatch.setattr(ensemble_batch, "BUFFER_BYTES", 40_000)
+    runs = configs(VERLET, variant)
+    sinks = _member_files(tmp_path, runs)
+    streamed = simulate_many(runs, sinks=sinks)
+    alone = [simulate(c) for c in runs]
+    assert [r.status for r in alone] == ["complete"] * 5 + ["unstable"]
+    for sink, member, single in zip(sinks, streamed, alone):
+        assert member.position.shape[0] == 0  # (the rows are in the file, not in memory)
+        assert member.closure_error == single.closure_error
+        assert_same_file(sink.finish(member), single)
+
+
+def test_a_stopped_streamed_batch_resumes_into_the_same_files(tmp_path, monkeypatch):
+    """Stopped twice at chunk boundaries with row buffers smaller than a chunk's rows:
+    the checkpoint holds no rows, only each file's counts; the rows written after it are
+    dropped and written again on resume, and the files are the uninterrupted runs'."""
+    from granchan import ensemble_batch
+    from granchan.errors import Interrupted
+    from granchan.io.checkpoint import BatchCheckpoints
+
+    monkeypatch.setattr(ensemble_batch, "BUFFER_BYTES", 40_000)
+    runs = configs(VERLET)
+    store = BatchCheckpoints(tmp_path)
+    for chunks in (3, 6):
+        calls = iter(range(10**6))
+        sinks = _member_files(tmp_path, runs)
+        with pytest.raises(Interrupted, match="every batch checkpointed"):
+            simulate_many(runs, stop=lambda: next(calls) >= chunks, store=store, sinks=sinks)
+        for sink in sinks:
+            sink.close()
+    arrays, counters = store.load(runs)
+    assert not any(key.startswith("outputs/") and key != "outputs/initial_energy"
+                   for key in arrays)
+    assert counters["samples"] > 0 and (arrays["lane_rows"][:, 0] > 0).all()
+    with h5py_file(sinks[0].partial) as f:  # rows past the checkpoint's: dropped on resume
+        f["sensors/force"].resize(f["sensors/force"].shape[0] + 3, axis=0)
+    sinks = _member_files(tmp_path, runs)
+    resumed = simulate_many(runs, store=store, sinks=sinks)
+    assert not store.held()
+    for sink, member, config in zip(sinks, resumed, runs):
+        assert_same_file(sink.finish(member), simulate(config))
+
+
+def h5py_file(path):
+    import h5py
+
+    return h5py.File(path, "r+")

@@ -20,8 +20,8 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent
 # folders (every *.py below them) and single files, relative to the package
-SIMULATION_CODE = ("model", "kernels", "simulation.py", "ensemble.py", "loop.py", "recorder.py",
-                   "run.py", "io/runfile.py", "io/stream.py", "io/contacts.py", "io/atomic.py",
+SIMULATION_CODE = ("model", "kernels", "simulation.py", "ensemble.py", "ensemble_batch.py",
+                   "loop.py", "recorder.py", "run.py", "io/runfile.py", "io/stream.py", "io/contacts.py", "io/atomic.py",
                    "errors.py")
 
 

@@ -107,8 +107,12 @@ class Group:
 
 
 def run_group(group: Group) -> list[TaskOutcome]:
-    """Simulate a batch of points and write their run files; one outcome per point
-    (its value what run_point returns). A batch that fails runs point by point.
+    """Simulate a batch of points into their run files; one outcome per point (its value
+    what run_point returns). A batch that fails runs point by point.
+
+    Each point's rows stream into its hidden partial run file as the batch runs
+    (:class:`granchan.io.member_file.MemberFile`), so a batch holds one chunk of rows;
+    at the end each is renamed into place.
 
     As it runs, the batch tells the executor how many of its points are done, counting
     the running ones by the share of their steps taken (``task_progress``). It keeps a
@@ -130,7 +134,11 @@ def run_group(group: Group) -> list[TaskOutcome]:
         configs = [task.config() for task in tasks]
     except Exception:  # (an invalid point: reported alone, as sweep.run_point would)
         return [call_task(_run_alone, k, task) for k, task in enumerate(tasks)]
+    from granchan.io.member_file import MemberFile
+
     runs, failed = None, False
+    # each point's rows go to its (partial) run file as the batch runs
+    sinks = [MemberFile(task.output, config) for task, config in zip(tasks, configs)]
     with interrupt_flag() as interrupted:
         try:
             # (the sweep said which points run one by one, from its plan: not again here,
@@ -139,19 +147,24 @@ def run_group(group: Group) -> list[TaskOutcome]:
                                  stop=lambda: interrupted() != 0,
                                  store=batch_store(tasks[0].output, configs[0]),
                                  progress=lambda members, _: task_progress(members),
-                                 packings=group.packings)
-        except Interrupted:  # (runs stays None)
+                                 packings=group.packings, sinks=sinks)
+        except Interrupted:  # (runs stays None; the partial files stay for the rerun)
             pass
         except Exception:
             failed = True
+        finally:
+            if runs is None:
+                for sink in sinks:
+                    sink.close()
     if failed:  # a batch that fails: point by point, each reported alone (signals as usual)
+        for sink in sinks:
+            sink.partial.unlink(missing_ok=True)
         return [call_task(_run_alone, k, task) for k, task in enumerate(tasks)]
     if runs is None:  # stopped by a signal, checkpointed: stop as the signal would have
         if interrupted():
             signal.raise_signal(interrupted())
         raise KeyboardInterrupt
-    return [call_task(_write, k, (task, config, run))
-            for k, (task, config, run) in enumerate(zip(tasks, configs, runs))]
+    return [call_task(_finish, k, (sink, run)) for k, (sink, run) in enumerate(zip(sinks, runs))]
 
 
 def batch_store(output, config):
@@ -173,13 +186,25 @@ def _run_alone(task) -> dict:
 
 
 def _write(item) -> dict:
-    """run_point's file and value for a run simulate_many made."""
+    """run_point's file and value for a run simulate made."""
     from granchan.batch.sweep_index import summarize
     from granchan.io.runfile import write_run
 
     task, config, run = item
     write_run(task.output, config, run)
     return {"status": run.status, "message": run.message, **summarize(run)}
+
+
+def _finish(item) -> dict:
+    """run_point's value for a batch member whose rows its file already holds: the file
+    finished and renamed into place, its summary read back from it."""
+    from granchan.batch.sweep_index import summarize
+    from granchan.io.runfile import read_run
+
+    sink, run = item
+    path = sink.finish(run)
+    return {"status": run.status, "message": run.message,
+            **summarize(read_run(path, states=False))}
 
 
 def grouped_outcomes(executor: Executor, tasks: Sequence, workers: int = 1,

@@ -21,6 +21,9 @@ RUNNING = -1  # a lane's status while it runs; else a dem status code
 def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
     """dem.record_step for each running lane of lo:hi; returns how many still run.
 
+    Sample and state rows are lane b's outputs rows minus schedule.sample_row0 and
+    schedule.state_row0 (0 for whole-run outputs; a streamed batch's chunk buffers).
+
     A lane whose sample shows it unstable gets its status and stopped step
     set, and is neither sampled nor written from then on.
     """
@@ -37,7 +40,7 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
             continue
         if sample:
             deepest[b] = max(deepest[b], worst[b])
-            row = step // schedule.sensor_every
+            row = step // schedule.sensor_every - schedule.sample_row0
             for s in range(front.shape[0]):
                 sensor_force[b, row, s] = 0.5 * (abs(front[s, b]) + abs(back[s, b]))
             energy_out[b, row, 0] = kinetic[b]
@@ -62,7 +65,7 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
                 stopped[b] = step
                 continue
         if step % schedule.output_every == 0:
-            write_state(b, step // schedule.output_every, state, outputs)
+            write_state(b, step // schedule.output_every - schedule.state_row0, state, outputs)
         running += 1
     return running
 
