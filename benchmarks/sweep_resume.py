@@ -76,6 +76,7 @@ def main(argv=None):
         stopped, code = timed(sweep(top / "cut", args.duration, args.workers), env,
                               stop_after=args.at * full)
         held = sorted(p.name for p in (top / "cut").glob(".batch-*.checkpoint"))
+        held_mb = sum(p.stat().st_size for p in (top / "cut").glob(".batch-*.checkpoint")) / 1e6
         rerun, _ = timed(sweep(top / "cut", args.duration, args.workers), env)
         files = sorted(p.name for p in (top / "full").glob("*.h5"))
         same = all(filecmp.cmp(top / "full" / f, top / "cut" / f, shallow=False) for f in files)
@@ -83,7 +84,8 @@ def main(argv=None):
           f"--workers {args.workers}")
     print(f"full sweep            {full:7.1f} s")
     print(f"Ctrl-C at {args.at:.0%}          {stopped:7.1f} s (exit {code}; "
-          f"{len(held)} batch checkpoint{'s' if len(held) != 1 else ''} kept)")
+          f"{len(held)} batch checkpoint{'s' if len(held) != 1 else ''} kept, "
+          f"{held_mb:.2f} MB)")
     print(f"rerun                 {rerun:7.1f} s = {rerun / full:.2f} of the full sweep")
     print(f"run files identical   {'yes' if same else 'NO'} ({len(files)} files)")
 

@@ -142,9 +142,8 @@ def simulate_many(configs: Sequence[Config], threads: int = 1, *,
         raise Interrupted(f"interrupted: {tally.finished} of {len(configs)} runs finished"
                           f"{kept}")
     for members, (batch, _) in zip(batches, outcomes):
-        energies = None if sinks is None else [sink.energy() for sink in batch.sinks]
-        for (index, *_), result in zip(members, batch.results(energies)):
-            results[index] = result
+        for b, (index, *_) in enumerate(members):  # (streamed: one member's energy at a time)
+            results[index] = batch.result(b, None if sinks is None else batch.sinks[b].energy())
         if store is not None:
             store.discard(batch.configs)
     return results
@@ -193,8 +192,9 @@ def _run_batch(members: list, *, stop=None, store=None, tally=None,
     if saved is not None:
         try:
             batch.restore(*saved)
-            for sink, (samples, states) in zip(lane_sinks or (), batch.lane_rows):
-                sink.resume(int(states), int(samples))
+            for sink, packing, (samples, states) in zip(lane_sinks or (), packings,
+                                                        batch.lane_rows):
+                sink.resume(packing, int(states), int(samples))
         except (KeyError, ValueError, OSError):  # not this batch's layout: start again
             batch, saved = _Batch(configs, packings, lane_sinks), None
     if saved is None:

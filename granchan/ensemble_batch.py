@@ -8,6 +8,10 @@ running member has moved half a skin, each member's slips and Thornton
 histories carried over on its own, and :meth:`Batch.saved` /
 :meth:`Batch.restore` for checkpoints (everything carried between chunks, by
 name). Every member's result is ``simulate``'s bit for bit.
+
+Outputs: the whole run's rows per lane, or (``sinks``, one per member) buffers of
+at most :data:`BUFFER_BYTES` handed to the sinks when full, at the end and before
+a checkpoint (:meth:`Batch.commit`), which then holds no rows.
 """
 
 from __future__ import annotations
@@ -62,6 +66,8 @@ class Batch:
         zeros = ensemble.zeros  # (on pages of their own: another thread's batch shares none)
         # rows recorded so far: by the running lanes, and by each lane (a stopped one's stay)
         self.samples = self.states = 0
+        self.end = 0  # one past the last step the running lanes recorded
+        self.row0 = (0, 0)  # streamed: the first sample and state row the buffers hold
         self.lane_rows = np.zeros((width, 2), np.int64)
         self.initial_energy = zeros(width)
         self.outputs = None
@@ -221,26 +227,31 @@ class Batch:
                     self.pair_plastic, self.wall_plastic, self.topology, options,
                     schedule, *self.reference, self.outputs, self.lanes, self.probe)
             pace.observe(self.step - start, time.perf_counter() - began)
-            self._commit()
+            self._recorded()
             if status == dem.REBUILD:
                 self._rebuild()
             if on_chunk is not None:
                 on_chunk(self)
+        self.commit()
         return True
 
     def _chunk_schedule(self, steps: int) -> dem.Schedule:
-        """The next chunk's schedule: at most ``steps`` steps; streamed, also no more rows
-        than the buffers hold (FileSink's limit), recorded from the rows so far."""
+        """The next chunk's schedule: at most ``steps`` steps, and streamed no more rows
+        than the buffers hold (full ones are handed to the sinks first)."""
         step_end = min(self.step + steps, self.total_steps)
         if self.sinks is None:
             return self.schedule._replace(step_end=step_end)
         se, oe = self.schedule.sensor_every, self.schedule.output_every
-        step_end = max(self.step + 1, min(step_end, (self.states + self.frames) * oe - 1,
-                                          (self.samples + self.rows) * se - 1))
-        step_end = min(step_end, self.total_steps)
-        self._buffers(step_end // se - self.samples + 1, step_end // oe - self.states + 1)
-        return self.schedule._replace(step_end=step_end, sample_row0=self.samples,
-                                      state_row0=self.states)
+        for _ in range(2):
+            last = min(step_end, (self.row0[1] + self.frames) * oe - 1,
+                       (self.row0[0] + self.rows) * se - 1)
+            if last > self.step:
+                break
+            self.commit()  # (the buffers are full)
+        step_end = min(max(self.step + 1, last), self.total_steps)
+        self._buffers(step_end // se - self.row0[0] + 1, step_end // oe - self.row0[1] + 1)
+        return self.schedule._replace(step_end=step_end, sample_row0=self.row0[0],
+                                      state_row0=self.row0[1])
 
     def _buffers(self, sample_rows: int, state_rows: int) -> None:
         """Outputs of at least so many sample and state rows per lane (kept if they are)."""
@@ -251,44 +262,51 @@ class Batch:
             sample_rows = max(sample_rows, out.energy.shape[1])
             state_rows = max(state_rows, out.angle.shape[1])
         zeros, n, width = ensemble.zeros, self.n, self.width
-        self.outputs = ensemble.LaneOutputs(
+        fresh = ensemble.LaneOutputs(
             zeros((width, sample_rows, self.n_sensors)),
             zeros((width, sample_rows, dem.N_ENERGY)), zeros((width, state_rows, n, 2)),
             zeros((width, state_rows, n, 2)), zeros((width, state_rows, n)),
             zeros((width, state_rows, n)), self.initial_energy)
+        for old, new in zip(out[:-1] if out is not None else (), fresh[:-1]):
+            new[:, :old.shape[1]] = old  # (rows not yet handed over stay)
+        self.outputs = fresh
 
-    def _commit(self) -> None:
-        """Streamed: hand each lane's rows recorded in the last chunk to its sink
+    def _recorded(self) -> None:
+        """After a kernel call: the rows the running lanes have recorded (as TimeLoop's:
+        RK4 records a step before taking it, and the last step; Verlet after)."""
+        se, oe = self.schedule.sensor_every, self.schedule.output_every
+        self.end = self.step + 1 if self.verlet or self.step >= self.total_steps else self.step
+        self.samples, self.states = -(-self.end // se), -(-self.end // oe)
+
+    def commit(self) -> None:
+        """Streamed: hand each lane's rows held in the buffers to its sink
         (``append_samples(sensor_force, energy)``, ``append_states({name: rows})``, as
-        :class:`granchan.io.stream.RunStream`). The rows end where TimeLoop's do: RK4
-        records a step before taking it (and the last step), Verlet after; a lane that
-        stopped keeps the rows before its unstable step."""
+        :class:`granchan.io.stream.RunStream`); the buffers then start at the next row.
+        Called when they are full, at the end, and by :meth:`saved` (a checkpoint counts
+        the rows in the sinks)."""
         if self.sinks is None:
             return
         se, oe = self.schedule.sensor_every, self.schedule.output_every
-        end = self.step + 1 if self.verlet or self.step >= self.total_steps else self.step
-        out = self.outputs
+        out, (first_sample, first_state) = self.outputs, self.row0
         for b, sink in enumerate(self.sinks):
-            lane_end = end if self.lanes.status[b] == ensemble.RUNNING else \
-                min(end, int(self.lanes.stopped[b]))
+            lane_end = self.end if self.lanes.status[b] == ensemble.RUNNING else \
+                min(self.end, int(self.lanes.stopped[b]))
             samples, states = -(-lane_end // se), -(-lane_end // oe)
             had_samples, had_states = (int(k) for k in self.lane_rows[b])
             if samples > had_samples:
-                rows = slice(had_samples - self.samples, samples - self.samples)
+                rows = slice(had_samples - first_sample, samples - first_sample)
                 sink.append_samples(out.sensor_force[b, rows], out.energy[b, rows])
             if states > had_states:
-                rows = slice(had_states - self.states, states - self.states)
+                rows = slice(had_states - first_state, states - first_state)
                 sink.append_states({"position": out.position[b, rows],
                                     "velocity": out.velocity[b, rows],
                                     "angle": out.angle[b, rows], "omega": out.omega[b, rows]})
             self.lane_rows[b] = max(samples, had_samples), max(states, had_states)
-        self.samples, self.states = -(-end // se), -(-end // oe)
+        self.row0 = (self.samples, self.states)
 
-    def results(self, energies: list | None = None) -> list[Run]:
-        """Each lane's Run, once :meth:`run` is done. Streamed: give each lane's energy
-        rows (samples, N_ENERGY) as read back; the Runs then hold no other rows."""
-        return [self._result(b, None if energies is None else energies[b])
-                for b in range(self.width)]
+    def results(self) -> list[Run]:
+        """Each lane's Run, once :meth:`run` is done (in memory)."""
+        return [self.result(b) for b in range(self.width)]
 
     @property
     def finished(self) -> bool:
@@ -311,8 +329,9 @@ class Batch:
         arrays["outputs/initial_energy"] = self.initial_energy
         counters = {"step": self.step, "width": self.width}
         if self.sinks is not None:  # streamed: the rows are in the sinks; how many each has
+            self.commit()
             arrays["lane_rows"] = self.lane_rows
-            counters.update(samples=self.samples, states=self.states)
+            counters.update(samples=self.samples, states=self.states, end=self.end)
         else:  # the outputs' rows up to this step (the rest are still zeros)
             solver = self.configs[0].solver
             rows = {"sensor_force": self.step // solver.sensor_every + 1,
@@ -336,6 +355,7 @@ class Batch:
         if self.sinks is not None:  # (the caller keeps only these rows of each sink)
             self.lane_rows[:] = arrays["lane_rows"]
             self.samples, self.states = int(counters["samples"]), int(counters["states"])
+            self.end, self.row0 = int(counters["end"]), (self.samples, self.states)
             self.initial_energy[:] = arrays["outputs/initial_energy"]
         else:
             into(self.outputs, "outputs")
@@ -358,7 +378,9 @@ class Batch:
                 and np.array_equal(self.wall_keys, arrays["wall_keys"])):
             raise ValueError("the checkpoint's contact lists are not this batch's")
 
-    def _result(self, b: int, energy: np.ndarray | None = None) -> Run:
+    def result(self, b: int, energy: np.ndarray | None = None) -> Run:
+        """Lane b's Run, once :meth:`run` is done. Streamed: give its energy rows
+        (samples, N_ENERGY) as read back from its sink; the Run then holds no other rows."""
         out, config = self.outputs, self.configs[b]
         status = int(self.lanes.status[b])
         status, step = (dem.DONE, self.total_steps) if status == ensemble.RUNNING else \

@@ -331,16 +331,24 @@ def test_streamed_members_write_their_single_runs_files(tmp_path, monkeypatch, v
     run's rows bit for bit."""
     from granchan import ensemble_batch
 
+    from granchan.io.runfile import write_run
+
     monkeypatch.setattr(ensemble_batch, "BUFFER_BYTES", 40_000)
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
     runs = configs(VERLET, variant)
     sinks = _member_files(tmp_path, runs)
     streamed = simulate_many(runs, sinks=sinks)
     alone = [simulate(c) for c in runs]
     assert [r.status for r in alone] == ["complete"] * 5 + ["unstable"]
-    for sink, member, single in zip(sinks, streamed, alone):
+    for k, (sink, member, single) in enumerate(zip(sinks, streamed, alone)):
         assert member.position.shape[0] == 0  # (the rows are in the file, not in memory)
         assert member.closure_error == single.closure_error
-        assert_same_file(sink.finish(member), single)
+        path = sink.finish(member)
+        assert_same_file(path, single)
+        assert not any(p.exists() for p in sink.partials)
+        # byte for byte the file of the run written whole, however its appends were split
+        assert path.read_bytes() == write_run(tmp_path / f"whole{k}.h5", runs[k],
+                                              single).read_bytes()
 
 
 def test_a_stopped_streamed_batch_resumes_into_the_same_files(tmp_path, monkeypatch):
@@ -352,6 +360,7 @@ def test_a_stopped_streamed_batch_resumes_into_the_same_files(tmp_path, monkeypa
     from granchan.io.checkpoint import BatchCheckpoints
 
     monkeypatch.setattr(ensemble_batch, "BUFFER_BYTES", 40_000)
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
     runs = configs(VERLET)
     store = BatchCheckpoints(tmp_path)
     for chunks in (3, 6):
@@ -365,16 +374,13 @@ def test_a_stopped_streamed_batch_resumes_into_the_same_files(tmp_path, monkeypa
     assert not any(key.startswith("outputs/") and key != "outputs/initial_energy"
                    for key in arrays)
     assert counters["samples"] > 0 and (arrays["lane_rows"][:, 0] > 0).all()
-    with h5py_file(sinks[0].partial) as f:  # rows past the checkpoint's: dropped on resume
-        f["sensors/force"].resize(f["sensors/force"].shape[0] + 3, axis=0)
+    with open(sinks[0].partials[0], "ab") as f:  # rows past the checkpoint's: dropped
+        f.write(np.ones((3, sinks[0].widths[0])).tobytes())
     sinks = _member_files(tmp_path, runs)
     resumed = simulate_many(runs, store=store, sinks=sinks)
     assert not store.held()
-    for sink, member, config in zip(sinks, resumed, runs):
+    uninterrupted = _member_files(tmp_path, runs, "whole")
+    whole = simulate_many(runs, sinks=uninterrupted)
+    for sink, member, config, other, run in zip(sinks, resumed, runs, uninterrupted, whole):
         assert_same_file(sink.finish(member), simulate(config))
-
-
-def h5py_file(path):
-    import h5py
-
-    return h5py.File(path, "r+")
+        assert sink.path.read_bytes() == other.finish(run).read_bytes()  # byte for byte

@@ -110,9 +110,9 @@ def run_group(group: Group) -> list[TaskOutcome]:
     """Simulate a batch of points into their run files; one outcome per point (its value
     what run_point returns). A batch that fails runs point by point.
 
-    Each point's rows stream into its hidden partial run file as the batch runs
-    (:class:`granchan.io.member_file.MemberFile`), so a batch holds one chunk of rows;
-    at the end each is renamed into place.
+    Each point's rows go to its hidden row files as the batch runs
+    (:class:`granchan.io.member_file.MemberFile`), so a batch holds one buffer of rows;
+    at the end each point's run file is written from them.
 
     As it runs, the batch tells the executor how many of its points are done, counting
     the running ones by the share of their steps taken (``task_progress``). It keeps a
@@ -148,7 +148,7 @@ def run_group(group: Group) -> list[TaskOutcome]:
                                  store=batch_store(tasks[0].output, configs[0]),
                                  progress=lambda members, _: task_progress(members),
                                  packings=group.packings, sinks=sinks)
-        except Interrupted:  # (runs stays None; the partial files stay for the rerun)
+        except Interrupted:  # (runs stays None; the row files stay for the rerun)
             pass
         except Exception:
             failed = True
@@ -158,7 +158,8 @@ def run_group(group: Group) -> list[TaskOutcome]:
                     sink.close()
     if failed:  # a batch that fails: point by point, each reported alone (signals as usual)
         for sink in sinks:
-            sink.partial.unlink(missing_ok=True)
+            for partial in sink.partials:
+                partial.unlink(missing_ok=True)
         return [call_task(_run_alone, k, task) for k, task in enumerate(tasks)]
     if runs is None:  # stopped by a signal, checkpointed: stop as the signal would have
         if interrupted():
@@ -199,12 +200,11 @@ def _finish(item) -> dict:
     """run_point's value for a batch member whose rows its file already holds: the file
     finished and renamed into place, its summary read back from it."""
     from granchan.batch.sweep_index import summarize
-    from granchan.io.runfile import read_run
 
     sink, run = item
-    path = sink.finish(run)
-    return {"status": run.status, "message": run.message,
-            **summarize(read_run(path, states=False))}
+    summary = summarize(sink.rows(run))
+    sink.finish(run)
+    return {"status": run.status, "message": run.message, **summary}
 
 
 def grouped_outcomes(executor: Executor, tasks: Sequence, workers: int = 1,

@@ -59,7 +59,7 @@ from granchan.batch.sweep_index import (  # noqa: F401  (re-exported)
     INDEX_NAME, SUMMARY_COLUMNS, summarize, write_index)
 from granchan.errors import ConfigError, InputError, Terminated
 from granchan.io.atomic import stray_temporaries
-from granchan.io.checkpoint import partial_path
+from granchan.io.member_file import member_partials
 from granchan.io.compare import replacing_problem
 from granchan.model.config import Config, load_config, parse_override
 
@@ -304,8 +304,9 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
 
         for stale in BatchCheckpoints(directory).held():
             stale.unlink(missing_ok=True)
-        for point in points:  # (a stale batch's partial files)
-            partial_path(point.output).unlink(missing_ok=True)
+        for point in points:  # (a stale batch's row files)
+            for partial in member_partials(point.output):
+                partial.unlink(missing_ok=True)
     return result
 
 
@@ -340,9 +341,9 @@ def _settle_interrupted(points: Sequence[PointResult], tasks: Sequence[PointTask
 
 def _remove_partial(points: Sequence[PointResult]) -> None:
     """Temporary files a stopped worker may have left (granchan.io.atomic), except a
-    batch's partial run files, which its checkpoint continues (batch.groups.run_group)."""
+    batch's row files, which its checkpoint continues (batch.groups.run_group)."""
     for point in points:
-        kept = partial_path(point.output)
+        kept = member_partials(point.output)
         for stray in stray_temporaries(point.output):
-            if stray != kept:
+            if stray not in kept:
                 stray.unlink(missing_ok=True)
