@@ -56,7 +56,8 @@ def open_run(path: str | Path, *, states: bool = True):
 
 
 def simulate_many(configs, overrides: Overrides = None, *, threads: int = 1,
-                  progress=None, checkpoint_dir: str | Path | None = None) -> list:
+                  progress=None, checkpoint_dir: str | Path | None = None,
+                  outputs=None) -> list:
     """Simulate several configs (paths or Configs), in order; a list of runs.
 
     Configs that share a packing topology advance together in the ensemble
@@ -70,13 +71,46 @@ def simulate_many(configs, overrides: Overrides = None, *, threads: int = 1,
     ``solver.checkpoint_every`` of the first config, and on Ctrl-C or SIGTERM, which
     then raise :class:`~granchan.errors.Interrupted` at the next chunk boundary); the
     same call again continues each batch from its checkpoint, bit for bit.
+    outputs: a run-file path per config. Each batch's rows then go to disk as it runs
+    (a buffer of at most 64 MiB in memory, :class:`granchan.io.member_file.MemberFile`)
+    and each run file is written at the end, byte for byte the file ``run.save(path)``
+    writes; the runs returned are read back from them without their states (open them
+    with :func:`open_run` for those). With ``checkpoint_dir``, an interrupted call's
+    rows stay beside the run files for the next call to continue.
     """
     from granchan.ensemble import simulate_many as _many
     from granchan.model.config import as_config
 
     configs = [as_config(config, overrides) for config in configs]
-    if checkpoint_dir is None:
-        return _many(configs, threads=threads, progress=progress)
+    sinks = None
+    if outputs is not None:
+        from granchan.io.member_file import MemberFile
+
+        outputs = list(outputs)
+        if len(outputs) != len(configs):
+            raise ValueError(f"simulate_many: {len(outputs)} outputs for {len(configs)} "
+                             "configs (one run-file path per config)")
+        sinks = [MemberFile(path, config) for path, config in zip(outputs, configs)]
+    try:
+        if checkpoint_dir is None:
+            runs = _many(configs, threads=threads, progress=progress, sinks=sinks)
+        else:
+            runs = _checkpointed(configs, threads, progress, checkpoint_dir, sinks)
+    except BaseException:
+        for sink in sinks or ():
+            sink.close()
+        raise
+    if sinks is None:
+        return runs
+    from granchan.io.runfile import read_run
+
+    return [read_run(sink.finish(run), states=False) for sink, run in zip(sinks, runs)]
+
+
+def _checkpointed(configs, threads, progress, checkpoint_dir, sinks) -> list:
+    """simulate_many with batch checkpoints in ``checkpoint_dir``, stopped by Ctrl-C or
+    SIGTERM at a chunk boundary."""
+    from granchan.ensemble import simulate_many as _many
     from granchan.io.checkpoint import BatchCheckpoints, checkpoint_interval
     from granchan.loop import interrupt_flag
 
@@ -84,4 +118,4 @@ def simulate_many(configs, overrides: Overrides = None, *, threads: int = 1,
     store = BatchCheckpoints(checkpoint_dir, checkpoint_interval(configs[0]) if configs else 0)
     with interrupt_flag() as interrupted:
         return _many(configs, threads=threads, progress=progress, store=store,
-                     stop=lambda: interrupted() != 0)
+                     stop=lambda: interrupted() != 0, sinks=sinks)

@@ -187,3 +187,40 @@ def test_simulate_many_with_a_checkpoint_dir_keeps_a_batch_through_ctrl_c(write_
     for a, b in zip(whole, again):
         np.testing.assert_array_equal(a.sensor_force, b.sensor_force)
         np.testing.assert_array_equal(a.position, b.position)
+
+
+def test_simulate_many_with_outputs_writes_each_run_file_from_rows_on_disk(
+        write_config, tmp_path, sigint_raises, monkeypatch):
+    """outputs=: each config's run file, byte for byte what run.save writes, also after a
+    Ctrl-C with checkpoint_dir (the rows on disk are continued); the runs returned are
+    read back without states."""
+    import signal
+
+    from granchan.errors import Interrupted
+
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
+    path = write_config(TWO_BEADS)
+    configs = [granchan.load_config(path, {"striker.velocity": 0.5 + 0.1 * k}) for k in range(3)]
+    saved = [run.save(tmp_path / f"saved{k}.h5")
+             for k, run in enumerate(granchan.simulate_many(configs))]
+    files = [tmp_path / "out" / f"run{k}.h5" for k in range(3)]
+    runs = granchan.simulate_many(configs, outputs=files)
+    assert all(run.position.shape[0] == 0 and run.complete for run in runs)
+    assert [f.read_bytes() for f in files] == [f.read_bytes() for f in saved]
+    sent = []
+
+    def ctrl_c(done, total):
+        if done > 0.3 * total and not sent:
+            sent.append(done)
+            signal.raise_signal(signal.SIGINT)
+
+    again = [tmp_path / "again" / f"run{k}.h5" for k in range(3)]
+    with pytest.raises(Interrupted):
+        granchan.simulate_many(configs, progress=ctrl_c, checkpoint_dir=tmp_path / "ckpt",
+                               outputs=again)
+    assert not any(f.exists() for f in again) and sent
+    granchan.simulate_many(configs, checkpoint_dir=tmp_path / "ckpt", outputs=again)
+    assert [f.read_bytes() for f in again] == [f.read_bytes() for f in saved]
+    assert not list((tmp_path / "again").glob(".*.tmp"))  # the row files are gone
+    with pytest.raises(ValueError, match="2 outputs for 3 configs"):
+        granchan.simulate_many(configs, outputs=files[:2])
