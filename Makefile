@@ -90,9 +90,14 @@ VARIANT_CONFIGS := $(addprefix configs/hex121-,axial.toml rotational.toml axial-
 SPEED_CONFIGS := configs/hex121.toml
 RUNS_STAMP := $(CACHE)/.figure-runs
 
-.PHONY: figures report clean-figures $(FIG_NAMES)
+.PHONY: figures figure-images report clean-figures $(FIG_NAMES)
 
-figures: $(FIGURES) $(FIG_DIR)/REPORT.md  ## every paper figure (figures/fig3.png ... fig13.png) and figures/REPORT.md
+# (the figures' runs and drawing go on while the report runs: it reads the figures' runs
+# last, by when they are in the cache)
+figures:  ## every paper figure (figures/fig3.png ... fig13.png) and figures/REPORT.md
+	@$(MAKE) --no-print-directory -j2 figure-images $(FIG_DIR)/REPORT.md
+
+figure-images: $(FIGURES)
 
 report: $(FIG_DIR)/REPORT.md  ## figures/REPORT.md: the paper's numbers vs granchan's, and the open-choices study
 
@@ -109,7 +114,7 @@ $(FIGURES) &: $(CHAIN_CONFIGS) $(VARIANT_CONFIGS) $(SPEED_CONFIGS) $(SIM_CODE) $
 
 $(FIG_DIR)/REPORT.md: $(CHAIN_CONFIGS) $(VARIANT_CONFIGS) $(SPEED_CONFIGS) $(SIM_CODE) \
   configs/chain64-plastic.toml configs/hex121-plastic.toml \
-  $(PLOT_CODE) $(wildcard granchan/report/*.py) | $(RUNS_STAMP)
+  $(PLOT_CODE) $(wildcard granchan/report/*.py) | $(STAMP)
 	$(PY) -m granchan.report -o $@ --cache $(CACHE) --jobs $(JOBS)
 
 $(FIG_NAMES): %: $(FIG_DIR)/%.png

@@ -5,6 +5,8 @@ the energy shares taken at 0.4 ms; each number is checked against an
 independent computation from a fresh simulation.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -158,3 +160,28 @@ def test_variants_stopped_at_the_shares_time_give_the_study_the_same_numbers():
     assert channel_numbers(cut, SHARE_TIME) == channel_numbers(whole, SHARE_TIME)
     full = list(variants)[-1]
     assert wave_table(cut[full]).peak_force[9] == wave_table(whole[full]).peak_force[9]
+
+
+@pytest.mark.parametrize("flips", [(False,) * 5, (True,) * 5], ids=["paper", "alternatives"])
+def test_speed_runs_stopped_past_their_peaks_give_the_study_the_same_exponents(flips):
+    """The study runs the full model at the five striker speeds only to study.SPEED_UNTIL:
+    with the study's sampling, on the paper's setting and with every alternative, the Fig 8
+    exponents (and their standard errors) from the samples up to there are those of the
+    2 ms runs, exactly; each stop is past the last peak the fit reads (a stopped run is the
+    longer run's first steps bit for bit, as the variants' test shows)."""
+    from granchan.analysis import wave_table
+    from granchan.report.paper import exponent_numbers, paper_configs
+    from granchan.report.study import (SPEED_UNTIL, STUDY_SAMPLING, apply_setting,
+                                       until_peaks)
+
+    speeds = {k: apply_setting(c, flips) for k, c in
+              paper_configs((), STUDY_SAMPLING)[2].items()}
+    whole = {k: simulate(c) for k, c in speeds.items()}
+    cut = {}
+    for (label, config), stopped in zip(speeds.items(), until_peaks(speeds).values()):
+        run, n = whole[label], int(round(stopped.solver.duration / config.solver.dt)) // 10 + 1
+        assert stopped.solver.duration == SPEED_UNTIL[config.striker.velocity] < 2e-3
+        assert wave_table(run).peak_time[:10].max() < 0.8 * stopped.solver.duration
+        cut[label] = dataclasses.replace(run, sensor_time=run.sensor_time[:n],
+                                         sensor_force=run.sensor_force[:n])
+    assert exponent_numbers(cut) == exponent_numbers(whole)

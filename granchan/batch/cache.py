@@ -115,6 +115,12 @@ def _simulate_together(configs: list[Config], paths: list[Path]) -> None:
             raise SimulationError(f"{config.name}: run stopped: {result.message}")
 
 
+def _work(config: Config) -> float:
+    """A run's cost in force evaluations, roughly (the order batches are handed out in)."""
+    return config.solver.duration / config.solver.dt * (
+        4.0 if config.solver.integrator == "rk4" else 1.0)
+
+
 class RunCache:
     """Run files keyed by experiment; missing ones are simulated (optionally in parallel).
 
@@ -208,6 +214,8 @@ class RunCache:
             workers = min(self.jobs, len(missing), os.cpu_count() or 1)
             batches = [[keys[k] for k in batch]
                        for batch in plan([missing[key] for key in keys], workers)]
+            if workers > 1:  # the longest first: no worker is left with a long one at the end
+                batches.sort(key=lambda batch: -_work(missing[batch[0]]) * len(batch))
             if workers == 1:
                 self._simulate_here(batches, missing, targets, bar, task)
             else:

@@ -74,11 +74,15 @@ def configs(case: str, speed: float, overrides: Sequence[str] = ()):
             load_config(path, base, name=f"{stem}-v{speed:g}"))
 
 
+def plasticity_configs(overrides: Sequence[str] = ()) -> list:
+    """Every case at every speed, (Hertz, Thornton) in turn."""
+    return [c for case in CASES for v in SPEEDS for c in configs(case, v, overrides)]
+
+
 def measure(cache: RunCache, overrides: Sequence[str] = ()) -> dict[str, list[Pair]]:
     """Every case at every speed, Hertz and Thornton, simulated in one batch."""
     wanted = [(case, v) for case in CASES for v in SPEEDS]
-    everything = [c for case, v in wanted for c in configs(case, v, overrides)]
-    paths = iter(cache.ensure(everything))
+    paths = iter(cache.ensure(plasticity_configs(overrides)))
     result: dict[str, list[Pair]] = {case: [] for case in CASES}
     for case, speed in wanted:
         hertz, thornton = read_run(next(paths), states=False), read_run(next(paths), states=False)

@@ -32,6 +32,25 @@ def until(configs: dict, at: float) -> dict:
     return {k: c.with_overrides({"solver.duration": float(at)}) for k, c in configs.items()}
 
 
+# The full model's runs at the five striker speeds give the study only their Fig 8
+# exponents: each sensor's peak force and time at positions 1-10, the largest sample of
+# its trace. The wave passes position 10 by 1.25, 0.90, 0.79, 0.57 and 0.50 ms (paper
+# set-up, 0.1 ... 10 m/s) and no later sample there is larger, so the study runs them
+# to these times [s], 27-40% past those peaks, instead of 2 ms: the same samples up to
+# there, and so the same exponents (tests/test_report.py compares the 2 ms runs' for
+# the paper's setting and the all-alternatives one; all 32 settings' exponents and
+# standard errors were compared with the 2 ms runs' when this was introduced: identical).
+SPEED_UNTIL = {0.1: 1.6e-3, 0.5: 1.2e-3, 1.0: 1.0e-3, 5.0: 0.8e-3, 10.0: 0.7e-3}
+
+
+def until_peaks(speeds: dict) -> dict:
+    """The five speed runs' configs run only to :data:`SPEED_UNTIL` (never past their own
+    duration), a run stopped there being the longer run's first steps bit for bit."""
+    return {k: c.with_overrides({"solver.duration": min(
+        c.solver.duration, SPEED_UNTIL.get(c.striker.velocity, c.solver.duration))})
+        for k, c in speeds.items()}
+
+
 @dataclass(frozen=True)
 class Choice:
     """A model detail the paper leaves open: the paper's reading and the alternative.
@@ -113,19 +132,28 @@ def measure(cache: RunCache, settings: Sequence[Sequence[bool]], choices=CHOICES
     runs get ``sampling``. Exponents are stored as numbers; their standard
     errors under the key + "_stderr".
     """
-    chain, variants, speeds = paper_configs(overrides, sampling)
-    variants = until(variants, at)
     settings = [tuple(flips) for flips in settings]
-    plan = [(apply_setting(chain, flips, choices),
-             {k: apply_setting(c, flips, choices) for k, c in variants.items()},
-             {k: apply_setting(c, flips, choices) for k, c in speeds.items()})
-            for flips in settings]
+    plan = study_plan(settings, choices, overrides, sampling, at)
     values = {}
     for flips, runs in zip(settings, run_cases(cache, plan)):
         row, stderr = measure_cases(runs, at)
         row.update({key + "_stderr": err for key, err in stderr.items()})
         values[flips] = row
     return values
+
+
+def study_plan(settings: Sequence[Sequence[bool]], choices=CHOICES,
+               overrides: Sequence[str] = (), sampling: Sequence[str] = STUDY_SAMPLING,
+               at: float = SHARE_TIME) -> list:
+    """(chain, variants, speeds) configs of each setting, as :func:`measure` runs them."""
+    chain, variants, speeds = paper_configs(overrides, sampling)
+    variants = until(variants, at)
+    if not overrides:  # (SPEED_UNTIL was checked on the paper's set-up only)
+        speeds = until_peaks(speeds)
+    return [(apply_setting(chain, flips, choices),
+             {k: apply_setting(c, flips, choices) for k, c in variants.items()},
+             {k: apply_setting(c, flips, choices) for k, c in speeds.items()})
+            for flips in settings]
 
 
 def run_study(cache: RunCache, choices=CHOICES, overrides: Sequence[str] = (),

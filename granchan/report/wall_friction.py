@@ -93,14 +93,21 @@ def _setting(config, friction: float, mass: str):
     return config.with_overrides(overrides) if overrides else config
 
 
+def wall_friction_plan(frictions: Sequence[float] = FRICTIONS,
+                       masses: Sequence[str] = DAMPING_MASSES, overrides: Sequence[str] = (),
+                       at: float = SHARE_TIME) -> list:
+    """(damping mass, mu_w, the variants' configs) of every grid point."""
+    variants = until(case_configs("variants", list(overrides) + list(STUDY_SAMPLING)), at)
+    return [(mass, mu, {k: _setting(c, mu, mass) for k, c in variants.items()})
+            for mass in masses for mu in frictions]
+
+
 def measure_wall_friction(cache: RunCache, frictions: Sequence[float] = FRICTIONS,
                           masses: Sequence[str] = DAMPING_MASSES, overrides: Sequence[str] = (),
                           at: float = SHARE_TIME) -> WallFrictionStudy:
     """Simulate the grid (one batch through the cache) and estimate mu_w (module docstring)."""
     start, before = time.perf_counter(), cache.simulated
-    variants = until(case_configs("variants", list(overrides) + list(STUDY_SAMPLING)), at)
-    plan = [(mass, mu, {k: _setting(c, mu, mass) for k, c in variants.items()})
-            for mass in masses for mu in frictions]
+    plan = wall_friction_plan(frictions, masses, overrides, at)
     ensured = cache.ensure([c for _, _, runs in plan for c in runs.values()])
     paths = iter(ensured)
     read, shares, force10 = {}, {m: {k: [] for k in SHARE_KEYS} for m in masses}, {}

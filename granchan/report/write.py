@@ -39,13 +39,15 @@ def write_report(path: str | Path, cache: RunCache, *, study: bool = True,
     longer shows the paper's set-up; for tests and what-if studies);
     at: the time of the energy shares [s]; choices: the open choices studied.
     """
-    head = headline(cache, overrides, at)
     result = run_study(cache, tuple(choices), overrides, at) if study else None
-    text = render(head, result)
     if study:  # the studies beyond the paper, each its own section
         friction = measure_wall_friction(cache, overrides=overrides, at=at)
+        plastic = plasticity_section(cache, overrides)
+    # (the headline, on the figures' runs, last: `make figures` simulates those beside it)
+    text = render(headline(cache, overrides, at), result)
+    if study:
         text += "\n" + "\n".join(render_wall_friction(friction))
-        text = splice(text, plasticity_section(cache, overrides))
+        text = splice(text, plastic)
     return write_text(path, text)
 
 
