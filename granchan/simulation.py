@@ -103,9 +103,9 @@ class _Contacts:
             self.wall_options.update(yield_pressure=packing.yield_pressure,
                                      wall_yield_pressure=packing.wall_yield_pressure)
         self.skin = SKIN_FRACTION * float(packing.radius.min())
-        # the lists' index type: int64 in 2D, int32 in 3D (half the bytes a 3D evaluation
-        # streams for its pair list: a few per cent of a 10^5-bead Verlet step)
-        self.index = np.int32 if self.dimension == 3 else np.int64
+        # the lists' index type: int32 (half the bytes an evaluation streams for its pair
+        # list, and 24 bytes a bead less at 3 pairs a bead; the indices are the same numbers)
+        self.index = np.int32
         self.pair_i = self.pair_j = np.empty(0, self.index)
         self.wall_of = self.wall_particle = np.empty(0, self.index)
         self.pair_slip = self.wall_slip = np.empty(0)
@@ -118,9 +118,8 @@ class _Contacts:
         pair_i, pair_j = build_pairs(position, p.radius, self.skin)
         wall_of, wall_particle = build_wall_contacts(position, p.radius, p.wall_point,
                                                      p.wall_normal, self.skin)
-        if self.index is not np.int64:  # 3D lists are int32: the evaluation streams them
-            pair_i, pair_j, wall_of, wall_particle = (
-                a.astype(self.index) for a in (pair_i, pair_j, wall_of, wall_particle))
+        pair_i, pair_j, wall_of, wall_particle = (  # (int32: the evaluation streams them)
+            a.astype(self.index) for a in (pair_i, pair_j, wall_of, wall_particle))
         if p.wall_passes_striker is not None and p.wall_passes_striker.any():
             # the precompression stop holds the beads, not the striker (granchan.model.precompress)
             keep = ~((wall_particle == 0) & p.wall_passes_striker[wall_of])

@@ -314,12 +314,8 @@ def assert_same_file(path, alone):
     from granchan.io.runfile import read_run
 
     read = read_run(path)
-    assert read.status == alone.status and read.steps == alone.steps
-    assert read.rebuilds == alone.rebuilds and read.closure_error == alone.closure_error
-    for name in FIELDS:
-        assert np.array_equal(getattr(alone, name), getattr(read, name)), name
-    for term, series in alone.energy.items():
-        assert np.array_equal(series, read.energy[term]), term
+    assert_same_run(alone, read)
+    assert read.closure_error == alone.closure_error
 
 
 @pytest.mark.parametrize("variant", [

@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from granchan.kernels import _jit, dem, law, plastic
+from granchan.kernels import _jit, dem, law, midpoint, plastic
 from granchan.kernels.law import contact_law, pair_geometry
 from granchan.kernels._jit import jit
 
@@ -64,4 +64,4 @@ def contact_list(y, n, n_wall, pair_i, pair_j, pair_coef, radius, coulomb_total,
 
 
 # this kernel compiles in the law: its cache must follow its files
-_jit.stamp_with_sources(globals(), dem, law, plastic, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), dem, law, plastic, midpoint, _jit, sys.modules[__name__])

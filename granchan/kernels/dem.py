@@ -7,10 +7,9 @@ The integrated state is one flat float64 vector ``state`` (see :func:`layout`):
       ledger (5) ]
 
 with positions and velocities as (x, y) per particle (z is the spin axis),
-each contact's Thornton history (its largest overlap so far [m]; rate 0, set
-at step start with the slip truncation: docs/plasticity.md; only in a plastic
-run, whose coefficient rows have Thornton's columns: a Hertz run's history
-blocks are empty and its rows have HERTZ_COLUMNS columns) and the ledger's
+each contact's Thornton history (its largest overlap so far [m], set at step
+start with the slip truncation, docs/plasticity.md; empty in a Hertz run,
+whose rows have HERTZ_COLUMNS columns) and the ledger's
 integrated terms D_n, D_t, D_c, W_K, W_p [J] (normal damping, tangential
 damping and Coulomb sliding losses, stiffness-change work, plastic work).
 Integrating the ledger with the same integrator as the motion makes each
@@ -41,6 +40,7 @@ from collections import namedtuple
 import numpy as np
 
 from granchan.kernels import _jit, law, plastic
+from granchan.kernels import midpoint as midpoint_rates
 from granchan.kernels._jit import jit
 
 # Status codes returned by the time loops.
@@ -117,7 +117,8 @@ def loop_start(state, contacts, bodies, outputs):
 
 
 @jit
-def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing, probe):
+def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing, probe,
+             mid_dt, half_velocity, slip_before):
     """Derivative ``deriv`` of ``state`` (one RK4 stage); optionally truncate and sample.
 
     truncate: first apply the step-start Coulomb truncation / opened-contact
@@ -126,10 +127,13 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     sample: also fill probe.front/back (S,) [N] (x-force on each sensor bead
       from beads initially ahead / behind it) and probe.energy (N_ENERGY,) [J],
       and probe.worst[0] = largest overlap / radius.
+    mid_dt > 0 (velocity Verlet's step dt): first add each contact's mid-step slip
+      update, dt v_t(t_n+1/2) from half_velocity (3N,) (:mod:`kernels.midpoint`), and
+      keep the slip it reaches in slip_before (P + Q,), before its law; RK4 passes 0
+      and empty arrays.
     """
-    # (One function past 80 lines on purpose: splitting its loops into helpers
-    # that take arrays makes Numba count references on every call, measured
-    # at 15-25% of a small run's step; see kernels/rk4.py.)
+    # (Past 80 lines on purpose: helpers taking arrays make Numba count references on
+    # every call, 15-25% of a small run's step; see kernels/rk4.py.)
     pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef = contacts
     radius, mass, inertia, wall_point, wall_normal = bodies
     coulomb_total, exact_arm = options
@@ -139,6 +143,9 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     plastic = pair_coef.shape[1] > HERTZ_COLUMNS  # Thornton's columns, and histories
     at = layout(n, pair_i.shape[0], wall_of.shape[0], plastic)
     pos, vel, om, led = at.position, at.velocity, at.omega, at.ledger
+    midpoint = mid_dt > 0.0
+    mid_half = 0.5 * mid_dt
+    n_pairs = pair_i.shape[0]
     for k in range(2 * n):
         deriv[pos + k] = state[vel + k]
         deriv[vel + k] = 0.0
@@ -163,6 +170,11 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         j = pair_j[c]
         slot = at.pair_slip + c
         held = at.pair_history + c
+        if midpoint:
+            state[slot] += mid_dt * midpoint_rates.mid_pair(
+                c, state, half_velocity, n, mid_half, pos, pair_i, pair_j, pair_coef, radius,
+                exact_arm)
+            slip_before[c] = state[slot]
         if plastic:
             deriv[held] = 0.0
         dx = state[pos + 2 * j] - state[pos + 2 * i]
@@ -216,6 +228,11 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         w = wall_of[q]
         slot = at.wall_slip + q
         held = at.wall_history + q
+        if midpoint:
+            state[slot] += mid_dt * midpoint_rates.mid_wall(
+                q, state, half_velocity, n, mid_half, pos, wall_of, wall_particle, wall_coef,
+                radius, wall_point, wall_normal, exact_arm)
+            slip_before[n_pairs + q] = state[slot]
         if plastic:
             deriv[held] = 0.0
         x = state[pos + 2 * i]
@@ -379,18 +396,5 @@ def ledger_total(energy):
         + energy[6] - energy[7] + energy[8]
 
 
-@jit(inline="always")
-def max_displacement_sq(position, reference):
-    """max_i |s_i - s_i(ref)|^2 [m^2]: how far the particles moved since the lists were built."""
-    worst = 0.0
-    for p in range(position.shape[0]):
-        dx = position[p, 0] - reference[p, 0]
-        dy = position[p, 1] - reference[p, 1]
-        d2 = dx * dx + dy * dy
-        if d2 > worst:
-            worst = d2
-    return worst
-
-
 # evaluate compiles in the law: its cache must follow the law's files
-_jit.stamp_with_sources(globals(), law, plastic, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), law, plastic, midpoint_rates, _jit, sys.modules[__name__])

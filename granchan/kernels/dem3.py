@@ -24,7 +24,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from granchan.kernels import _jit, dem, law, law3, plastic, record3
+from granchan.kernels import _jit, dem, law, law3, midpoint, plastic, record3
 from granchan.kernels._jit import jit
 from granchan.kernels.dem import HERTZ_COLUMNS, FRICTION_LOSS, N_LEDGER
 
@@ -340,5 +340,5 @@ def _note_change(changed, before, contact, xi_x, xi_y, xi_z):
 
 # these kernels compile in the law's: their caches must follow those files
 # (dem's helpers compile in law's)
-_jit.stamp_with_sources(globals(), law3, record3, dem, law, plastic, _jit,
+_jit.stamp_with_sources(globals(), law3, record3, dem, law, plastic, midpoint, _jit,
                         sys.modules[__name__])

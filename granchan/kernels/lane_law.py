@@ -19,7 +19,7 @@ which gives exact zeros for a lane where the contact is open.
 import math
 import sys
 
-from granchan.kernels import _jit, dem, lanes, law, plastic
+from granchan.kernels import _jit, dem, lanes, law, midpoint, plastic
 from granchan.kernels._jit import jit, jit_noalias
 
 
@@ -230,4 +230,5 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
 
 
 # these kernels compile in dem's, lanes' and law's: their cache must follow those files
-_jit.stamp_with_sources(globals(), dem, lanes, law, plastic, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), dem, lanes, law, plastic, midpoint, _jit,
+                        sys.modules[__name__])

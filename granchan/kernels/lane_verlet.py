@@ -3,7 +3,8 @@
 Each function is :mod:`granchan.kernels.verlet`'s function of the same name
 lane by lane, the same arithmetic in the same order, so every lane is its
 single run bit for bit: ``kick_drift`` and ``correct`` (steps 1 and 4),
-``midpoint_slip`` (step 2: d_t += dt v_t at mid-step, for pairs and walls),
+the mid-step slip update (step 2: d_t += dt v_t at mid-step, for pairs and walls;
+kernels.midpoint),
 ``truncation_rates`` (D_c' and W_K' at the untruncated minus the truncated
 slips, for the ledger's trapezoid). Field arrays are (rows, B), the lane
 index last; each is its own allocation of the batch (``jit_noalias``).
@@ -14,7 +15,7 @@ does: a contact without K, or not touching at mid-step, gets a zero rate).
 import math
 import sys
 
-from granchan.kernels import _jit, dem, lanes, law, plastic, verlet
+from granchan.kernels import _jit, dem, lanes, law, midpoint, neighbors, plastic, verlet
 from granchan.kernels._jit import jit_noalias
 
 
@@ -57,7 +58,8 @@ def correct(lo, hi, dt, vx, vy, omega, dvx, dvy, domega, ax, ay, alpha, hvx, hvy
 @jit_noalias
 def midpoint_pairs(lo, hi, dt, exact_arm, pair_i, pair_j, radius, x, y, hvx, hvy, homega,
                    k_coef, slip):
-    """verlet.midpoint_slip's pairs: slip += dt v_t(mid-step) (0 without K or apart)."""
+    """The mid-step slip update of the pairs (kernels.midpoint): slip += dt v_t(mid-step)
+    (0 without K or apart)."""
     half = 0.5 * dt
     first, end = lanes.unsigned(lo, hi)
     for c in range(pair_i.shape[0]):
@@ -71,7 +73,7 @@ def midpoint_pairs(lo, hi, dt, exact_arm, pair_i, pair_j, radius, x, y, hvx, hvy
             if k_coef[c, b] > 0.0:
                 xi = x[i, b] - half * hvx[i, b]
                 yi = y[i, b] - half * hvy[i, b]
-                rate = verlet._pair_slip_rate(
+                rate = midpoint.pair_slip_rate(
                     (x[j, b] - half * hvx[j, b]) - xi, (y[j, b] - half * hvy[j, b]) - yi,
                     reach, hvx[i, b] - hvx[j, b], hvy[i, b] - hvy[j, b], homega[i, b],
                     homega[j, b], radius_i, radius_j, exact_arm)
@@ -81,7 +83,7 @@ def midpoint_pairs(lo, hi, dt, exact_arm, pair_i, pair_j, radius, x, y, hvx, hvy
 @jit_noalias
 def midpoint_walls(lo, hi, dt, exact_arm, wall_of, wall_particle, radius, point, normal, x, y,
                    hvx, hvy, homega, k_coef, slip):
-    """verlet.midpoint_slip's walls, as :func:`midpoint_pairs`."""
+    """The mid-step slip update of the walls, as :func:`midpoint_pairs`."""
     half = 0.5 * dt
     first, end = lanes.unsigned(lo, hi)
     for q in range(wall_of.shape[0]):
@@ -93,7 +95,7 @@ def midpoint_walls(lo, hi, dt, exact_arm, wall_of, wall_particle, radius, point,
                 xi = x[i, b] - half * hvx[i, b]
                 yi = y[i, b] - half * hvy[i, b]
                 dist = (xi - point[w, 0]) * normal[w, 0] + (yi - point[w, 1]) * normal[w, 1]
-                rate = verlet._wall_slip_rate(dist, radius[i], hvx[i, b], hvy[i, b],
+                rate = midpoint.wall_slip_rate(dist, radius[i], hvx[i, b], hvy[i, b],
                                               homega[i, b], normal[w, 0], normal[w, 1],
                                               exact_arm)
             slip[q, b] += dt * rate
@@ -192,5 +194,5 @@ def close_ledger(lo, hi, half, ledger, dledger, rates, extra_dc, extra_wk):
 
 
 # these kernels compile in verlet's, dem's and law's helpers: their cache must follow those
-_jit.stamp_with_sources(globals(), dem, lanes, law, plastic, verlet, _jit,
+_jit.stamp_with_sources(globals(), dem, lanes, law, midpoint, neighbors, plastic, verlet, _jit,
                         sys.modules[__name__])

@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 
-from granchan.kernels import _jit, dem, law, plastic
+from granchan.kernels import _jit, dem, law, midpoint, plastic
 from granchan.kernels._jit import jit, jit_noalias
 
 RUNNING = -1  # a lane's status while it runs; else a dem status code
@@ -210,4 +210,4 @@ def unsigned(lo, hi):
 
 
 # these kernels compile in dem's: their cache must follow those files
-_jit.stamp_with_sources(globals(), dem, law, plastic, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), dem, law, plastic, midpoint, _jit, sys.modules[__name__])

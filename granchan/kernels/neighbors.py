@@ -163,5 +163,21 @@ def carry_over(old_first, old_second, old_values, new_first, new_second, stride)
     return values
 
 
+@jit(inline="always")
+def max_displacement_sq(position, reference):
+    """max_i |s_i - s_i(ref)|^2 [m^2] over (N, 2) or (N, 3) positions: how far the
+    particles moved since the lists were built at ``reference`` (the sum over the axes
+    in order, (dx^2 + dy^2) + dz^2)."""
+    worst = 0.0
+    for p in range(position.shape[0]):
+        d2 = 0.0
+        for a in range(position.shape[1]):
+            d = position[p, a] - reference[p, a]
+            d2 += d * d
+        if d2 > worst:
+            worst = d2
+    return worst
+
+
 # content stamps (granchan.kernels._jit.stamp_with_sources): a checkout keeps the cache
 _jit.stamp_with_sources(globals(), _jit, sys.modules[__name__])

@@ -1,14 +1,15 @@
-"""3D bookkeeping: orientations, energy samples, stored states, the skin check.
+"""3D bookkeeping: orientations, energy samples, stored states.
 
-The 3D counterparts of :mod:`granchan.kernels.dem`'s ``store_energy``,
-``record_step`` and ``max_displacement_sq``, and the orientation quaternions'
-normalisation and rates (:mod:`granchan.kernels.dem3` has the layout).
+The 3D counterparts of :mod:`granchan.kernels.dem`'s ``store_energy`` and
+``record_step``, and the orientation quaternions' normalisation and rates
+(:mod:`granchan.kernels.dem3` has the layout; the skin check is
+``neighbors.max_displacement_sq``, 2D and 3D).
 """
 
 import math
 import sys
 
-from granchan.kernels import _jit, dem, law, plastic
+from granchan.kernels import _jit, dem, law, midpoint, plastic
 from granchan.kernels._jit import jit
 from granchan.kernels.dem import DONE
 
@@ -80,19 +81,5 @@ def record_step3(state, step, at, schedule, probe, outputs):
     return DONE
 
 
-@jit(inline="always")
-def max_displacement_sq3(position, reference):
-    """max_i |s_i - s_i(ref)|^2 [m^2] over (N, 3) positions."""
-    worst = 0.0
-    for p in range(position.shape[0]):
-        dx = position[p, 0] - reference[p, 0]
-        dy = position[p, 1] - reference[p, 1]
-        dz = position[p, 2] - reference[p, 2]
-        d2 = dx * dx + dy * dy + dz * dz
-        if d2 > worst:
-            worst = d2
-    return worst
-
-
 # (dem's helpers compile in law's)
-_jit.stamp_with_sources(globals(), dem, law, plastic, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), dem, law, plastic, midpoint, _jit, sys.modules[__name__])

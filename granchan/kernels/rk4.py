@@ -9,7 +9,7 @@ on every call, which cost 15-25% of a small run's step here.
 import sys
 
 import numpy as np
-from granchan.kernels import _jit, dem, law, plastic
+from granchan.kernels import _jit, dem, law, midpoint, neighbors, plastic
 from granchan.kernels._jit import jit
 
 
@@ -36,6 +36,7 @@ def integrate(state, step, contacts, bodies, options, sensing, schedule, referen
     stage = np.empty(at.total)
     acc = np.empty(at.total)
     k_stage = np.empty(at.total)
+    none = np.empty(0)  # (no mid-step slip update: that is Verlet's)
     deepest = 0.0
     dt = schedule.dt
     half = 0.5 * dt
@@ -45,10 +46,12 @@ def integrate(state, step, contacts, bodies, options, sensing, schedule, referen
         at_end = step >= schedule.step_end
         if at_end and step < schedule.total_steps:
             return dem.DONE, step, deepest
-        if not at_end and dem.max_displacement_sq(position, reference) > schedule.half_skin_sq:
+        if not at_end and neighbors.max_displacement_sq(position, reference) \
+                > schedule.half_skin_sq:
             return dem.REBUILD, step, deepest
         sample = step % schedule.sensor_every == 0
-        dem.evaluate(state, k_stage, contacts, bodies, options, True, sample, sensing, probe)
+        dem.evaluate(state, k_stage, contacts, bodies, options, True, sample, sensing, probe,
+                     0.0, none, none)
         if sample:
             deepest = max(deepest, probe.worst[0])
         status = dem.record_step(state, step, at, schedule, probe, outputs)
@@ -62,15 +65,17 @@ def integrate(state, step, contacts, bodies, options, sensing, schedule, referen
             stage[k] = state[k] + half * k_stage[k]
         for coefficient in (half, dt):  # stages 2 and 3: acc += 2 k, stage = y_n + c k
             dem.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing,
-                         probe)
+                         probe, 0.0, none, none)
             for k in range(total):
                 acc[k] += 2.0 * k_stage[k]
                 stage[k] = state[k] + coefficient * k_stage[k]
-        dem.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing, probe)
+        dem.evaluate(stage, k_stage, contacts, bodies, options, False, False, sensing, probe,
+                     0.0, none, none)
         for k in range(total):
             state[k] = state[k] + sixth * (acc[k] + k_stage[k])
         step += 1
 
 
 # this loop compiles in dem's and law's kernels: its cache must follow those files
-_jit.stamp_with_sources(globals(), dem, law, plastic, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), neighbors, dem, law, midpoint, plastic, _jit,
+                        sys.modules[__name__])

@@ -4,7 +4,7 @@ import sys
 
 import numpy as np
 
-from granchan.kernels import _jit, dem, dem3, law, law3, plastic, record3
+from granchan.kernels import _jit, dem, dem3, law, law3, midpoint, neighbors, plastic, record3
 from granchan.kernels._jit import jit
 from granchan.kernels.dem import DONE, REBUILD
 
@@ -26,7 +26,8 @@ def integrate3(state, step, contacts, bodies, options, sensing, schedule, refere
         at_end = step >= schedule.step_end
         if at_end and step < schedule.total_steps:
             return DONE, step, deepest
-        if not at_end and record3.max_displacement_sq3(position, reference) > schedule.half_skin_sq:
+        if not at_end and neighbors.max_displacement_sq(position, reference) \
+                > schedule.half_skin_sq:
             return REBUILD, step, deepest
         sample = step % schedule.sensor_every == 0
         record3.normalise_orientations(state, n, at)
@@ -60,5 +61,5 @@ def integrate3(state, step, contacts, bodies, options, sensing, schedule, refere
 
 
 # this loop compiles in dem3's and the law's kernels: its cache must follow those files
-_jit.stamp_with_sources(globals(), dem3, record3, law3, dem, law, plastic, _jit,
-                        sys.modules[__name__])
+_jit.stamp_with_sources(globals(), neighbors, dem3, record3, law3, dem, law, plastic, midpoint,
+                        _jit, sys.modules[__name__])

@@ -36,7 +36,7 @@ import math
 import sys
 
 import numpy as np
-from granchan.kernels import _jit, dem, law, plastic
+from granchan.kernels import _jit, dem, law, midpoint, neighbors, plastic
 from granchan.kernels._jit import jit
 
 
@@ -81,85 +81,6 @@ def correct(state, deriv, carry, half_velocity, n, dt, at):
         alpha = deriv[at.omega + p]
         state[at.omega + p] = half_velocity[2 * n + p] + half * alpha
         carry[2 * n + p] = alpha
-
-
-# The slip-rate helpers take scalars only: Numba helpers taking arrays pay
-# reference counting on every call, which costs more than the arithmetic.
-# (Verlet's own: the mid-step slip rate, not part of the contact law.)
-@jit(inline="always")
-def _pair_slip_rate(dx, dy, reach, rvx, rvy, omega_i, omega_j, radius_i, radius_j, exact_arm):
-    """Slip rate (Eq 7) [m/s] of a pair with centre offset (dx, dy) = s_j - s_i [m],
-    relative velocity v_i - v_j [m/s] and spins [rad/s]; 0 if the beads are apart."""
-    dist_sq = dx * dx + dy * dy
-    if dist_sq >= reach * reach:
-        return 0.0
-    dist = math.sqrt(dist_sq)
-    overlap = reach - dist
-    nx = dx / dist
-    ny = dy / dist
-    arm_i = radius_i - 0.5 * overlap if exact_arm else radius_i
-    arm_j = radius_j - 0.5 * overlap if exact_arm else radius_j
-    return -rvx * ny + rvy * nx + arm_i * omega_i + arm_j * omega_j
-
-
-@jit(inline="always")
-def _wall_slip_rate(dist, radius_i, vx, vy, omega_i, wall_nx, wall_ny, exact_arm):
-    """Slip rate [m/s] of a bead at distance dist [m] from a wall of inward normal
-    (wall_nx, wall_ny); 0 if apart."""
-    overlap = radius_i - dist
-    if overlap <= 0.0:
-        return 0.0
-    arm_i = radius_i - 0.5 * overlap if exact_arm else radius_i
-    return vx * wall_ny - vy * wall_nx + arm_i * omega_i
-
-
-@jit(inline="always")
-def _mid_pair(c, state, half_velocity, n, half, at, contacts, radius, exact_arm):
-    """Mid-step slip rate of pair contact c [m/s] (0 without tangential stiffness)."""
-    if contacts.pair_coef[c, 1] <= 0.0:
-        return 0.0
-    i = contacts.pair_i[c]
-    j = contacts.pair_j[c]
-    pos = at.position
-    # mid-step positions (s_n + s_n+1)/2 = s_n+1 - dt/2 v_h
-    dx = (state[pos + 2 * j] - half * half_velocity[2 * j]) \
-        - (state[pos + 2 * i] - half * half_velocity[2 * i])
-    dy = (state[pos + 2 * j + 1] - half * half_velocity[2 * j + 1]) \
-        - (state[pos + 2 * i + 1] - half * half_velocity[2 * i + 1])
-    return _pair_slip_rate(dx, dy, radius[i] + radius[j],
-                           half_velocity[2 * i] - half_velocity[2 * j],
-                           half_velocity[2 * i + 1] - half_velocity[2 * j + 1],
-                           half_velocity[2 * n + i], half_velocity[2 * n + j],
-                           radius[i], radius[j], exact_arm)
-
-
-@jit(inline="always")
-def _mid_wall(q, state, half_velocity, n, half, at, contacts, bodies, exact_arm):
-    """Mid-step slip rate of wall contact q [m/s] (0 without tangential stiffness)."""
-    if contacts.wall_coef[q, 1] <= 0.0:
-        return 0.0
-    i = contacts.wall_particle[q]
-    w = contacts.wall_of[q]
-    point, normal = bodies.wall_point, bodies.wall_normal
-    pos = at.position
-    dist = (state[pos + 2 * i] - half * half_velocity[2 * i] - point[w, 0]) * normal[w, 0] \
-        + (state[pos + 2 * i + 1] - half * half_velocity[2 * i + 1] - point[w, 1]) \
-        * normal[w, 1]
-    return _wall_slip_rate(dist, bodies.radius[i], half_velocity[2 * i],
-                           half_velocity[2 * i + 1], half_velocity[2 * n + i], normal[w, 0],
-                           normal[w, 1], exact_arm)
-
-
-@jit
-def midpoint_slip(state, half_velocity, n, dt, at, contacts, bodies, exact_arm):
-    """Step 2: d_t += dt v_t(mid-step) for every contact, in place (after kick_drift)."""
-    half = 0.5 * dt
-    for c in range(contacts.pair_i.shape[0]):
-        state[at.pair_slip + c] += dt * _mid_pair(c, state, half_velocity, n, half, at,
-                                                  contacts, bodies.radius, exact_arm)
-    for q in range(contacts.wall_of.shape[0]):
-        state[at.wall_slip + q] += dt * _mid_wall(q, state, half_velocity, n, half, at,
-                                                  contacts, bodies, exact_arm)
 
 
 @jit(inline="always")
@@ -283,23 +204,23 @@ def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, 
     dt = schedule.dt
     half = 0.5 * dt
     if step == 0:
-        dem.evaluate(state, deriv, contacts, bodies, options, True, True, sensing, probe)
+        dem.evaluate(state, deriv, contacts, bodies, options, True, True, sensing, probe,
+                     0.0, half_velocity, slip_before)
         _keep_rates(carry, deriv, n, at)
         deepest = probe.worst[0]
         status = _record(state, 0, at, bodies, schedule, probe, outputs)
         if status != dem.DONE:
             return status, 0, deepest
     while step < schedule.step_end:
-        if dem.max_displacement_sq(position, reference) > schedule.half_skin_sq:
+        if neighbors.max_displacement_sq(position, reference) > schedule.half_skin_sq:
             return dem.REBUILD, step, deepest
         kick_drift(state, carry, half_velocity, n, dt, at)
-        midpoint_slip(state, half_velocity, n, dt, at, contacts, bodies, options.exact_arm)
         for k in range(dem.N_LEDGER):
             state[at.ledger + k] += half * carry[3 * n + k]
-        for k in range(n_contacts):
-            slip_before[k] = state[at.pair_slip + k]
         sample = (step + 1) % schedule.sensor_every == 0
-        dem.evaluate(state, deriv, contacts, bodies, options, True, sample, sensing, probe)
+        # (the mid-step slip update of each contact, then its law: one pass)
+        dem.evaluate(state, deriv, contacts, bodies, options, True, sample, sensing, probe,
+                     dt, half_velocity, slip_before)
         correct(state, deriv, carry, half_velocity, n, dt, at)
         extra_dc, extra_wk = truncation_rates(state, deriv, slip_before, at, contacts, bodies)
         state[at.ledger + 2] += half * extra_dc
@@ -317,4 +238,5 @@ def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, 
 
 
 # these kernels compile in dem's and law's: their caches must follow those files
-_jit.stamp_with_sources(globals(), dem, law, plastic, _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), neighbors, dem, law, midpoint, plastic, _jit,
+                        sys.modules[__name__])

@@ -25,7 +25,7 @@ import sys
 
 import numpy as np
 
-from granchan.kernels import _jit, dem, dem3, law, law3, plastic, record3
+from granchan.kernels import _jit, dem, dem3, law, law3, midpoint, neighbors, plastic, record3
 from granchan.kernels._jit import jit
 
 
@@ -225,7 +225,7 @@ def integrate3(state, carry, step, contacts, bodies, options, sensing, schedule,
     kicked = False  # step 1 already done by the last step's correct_kick3
     while step < schedule.step_end:
         if not kicked:
-            if record3.max_displacement_sq3(position, reference) > schedule.half_skin_sq:
+            if neighbors.max_displacement_sq(position, reference) > schedule.half_skin_sq:
                 return dem.REBUILD, step, deepest
             kick_drift3(state, carry, half_velocity, n, dt, at)
         for k in range(dem.N_LEDGER):
@@ -247,7 +247,7 @@ def integrate3(state, carry, step, contacts, bodies, options, sensing, schedule,
         # corrected state: not a sample or output step, not the chunk's end, no rebuild
         kicked = (step < schedule.step_end and step % schedule.sensor_every != 0
                   and step % schedule.output_every != 0
-                  and not record3.max_displacement_sq3(position, reference)
+                  and not neighbors.max_displacement_sq(position, reference)
                   > schedule.half_skin_sq)
         if kicked:
             correct_kick3(state, deriv, carry, half_velocity, n, dt, at, bodies.mass,
@@ -263,5 +263,5 @@ def integrate3(state, carry, step, contacts, bodies, options, sensing, schedule,
 
 
 # these kernels compile in dem3's and the law's: their caches must follow those files
-_jit.stamp_with_sources(globals(), dem3, record3, law3, dem, law, plastic, _jit,
-                        sys.modules[__name__])
+_jit.stamp_with_sources(globals(), neighbors, dem3, record3, law3, dem, law, plastic, midpoint,
+                        _jit, sys.modules[__name__])

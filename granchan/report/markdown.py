@@ -147,9 +147,8 @@ def render_study(study: Study, head: Headline) -> list[str]:
               "the wall-less chain), so identical runs are simulated once. The study's 1-2-1 "
               "runs sample sensors every 10 steps (`" + "`, `".join(STUDY_SAMPLING) + "`), "
               "which is why its paper row can differ from the headline in the fifth decimal "
-              "of an exponent; the four variants run only to the shares' time and the full model "
-              "only until its Fig 8 peaks have passed (0.7-1.6 ms; all the study reads of "
-              "them), the longer runs' first steps bit for bit.", "",
+              "of an exponent; the variants run to the shares' time, the full model past its "
+              "Fig 8 peaks (0.7-1.6 ms): the longer runs' first steps bit for bit.", "",
               "### One choice at a time", "",
               "Each cell: granchan's value (granchan − paper).", ""]
     singles = [tuple(False for _ in choices)] + [tuple(i == k for i in range(len(choices)))
