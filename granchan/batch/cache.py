@@ -37,7 +37,7 @@ from granchan._version import __version__
 from granchan.model.config import Config, load_config
 from granchan.batch.code_files import PACKAGE, simulation_code
 from granchan.batch.executor import ProcessExecutor
-from granchan.batch.groups import plan
+from granchan.batch.groups import plan_noted
 from granchan.errors import InputError, SimulationError
 from granchan.io.runfile import Run, read_run, write_run
 
@@ -70,43 +70,48 @@ def _safe_name(name: str) -> str:
     return kept.strip(".") or "run"
 
 
-def _simulate_item(items: tuple[tuple[str, str, str], ...]) -> list[str]:
-    """Executor task: the (config text, name, path) items of one batch (granchan.batch.
-    groups.plan) simulated and written, together when there are several; their paths."""
+def _simulate_item(items: tuple[tuple, ...]) -> list[str]:
+    """Executor task: the (config text, name, path, packings) items of one batch
+    (granchan.batch.groups.plan; packings: (packing, precompressed) as the plan built them,
+    or None) simulated and written, together when there are several; their paths."""
     if len(items) == 1:
         return [_simulate_to(*items[0])]
-    configs = [load_config(text=text, name=name) for text, name, _ in items]
-    _simulate_together(configs, [Path(path) for _, _, path in items])
-    return [path for _, _, path in items]
+    configs = [load_config(text=text, name=name) for text, name, *_ in items]
+    _simulate_together(configs, [Path(item[2]) for item in items],
+                       [item[3] for item in items])
+    return [item[2] for item in items]
 
 
-def _simulate_to(config_text: str, name: str, path: str) -> str:
+def _simulate_to(config_text: str, name: str, path: str, packings=None) -> str:
     """Worker: simulate a config given as text and write its run file; returns the path.
 
     Raises SimulationError (picklable: one message) for an unstable run,
     which is then not cached.
     """
-    _simulate_one(load_config(text=config_text, name=name), path)
+    _simulate_one(load_config(text=config_text, name=name), path, packings=packings)
     return path
 
 
-def _simulate_one(config: Config, path, progress=None) -> None:
-    """Simulate one config and write its run file; SimulationError if it went unstable."""
+def _simulate_one(config: Config, path, progress=None, packings=None) -> None:
+    """Simulate one config and write its run file; SimulationError if it went unstable.
+    packings: (packing, precompressed) as the plan built them, or None."""
     from granchan.simulation import simulate
 
-    result = simulate(config, progress=progress)
+    result = simulate(config, packing=None if packings is None else packings[0],
+                      progress=progress)
     if not result.complete:
         raise SimulationError(f"{config.name}: run stopped: {result.message}")
     write_run(path, config, result)
 
 
-def _simulate_together(configs: list[Config], paths: list[Path]) -> None:
+def _simulate_together(configs: list[Config], paths: list[Path], packings=None) -> None:
     """One :func:`granchan.simulate_many` batch (its runs are ``simulate``'s bit for bit,
     so are the files), each complete run written; raises SimulationError for an
-    unstable one, after writing the batch's complete ones."""
+    unstable one, after writing the batch's complete ones. packings: per config, as the
+    plan built them (or None), so they are not built again."""
     from granchan.ensemble import simulate_many
 
-    runs = simulate_many(configs)
+    runs = simulate_many(configs, packings=packings)
     for config, path, result in zip(configs, paths, runs):
         if result.complete:
             write_run(path, config, result)
@@ -212,25 +217,28 @@ class RunCache:
             task = bar.add_task(f"{len(missing)} missing run(s)", total=len(missing))
             keys = list(missing)
             workers = min(self.jobs, len(missing), os.cpu_count() or 1)
-            batches = [[keys[k] for k in batch]
-                       for batch in plan([missing[key] for key in keys], workers)]
+            built: dict = {}  # (the plan's packings go with their runs: built once)
+            planned, _ = plan_noted([missing[key] for key in keys], workers, built)
+            batches = [[keys[k] for k in batch] for batch in planned]
+            packings = {keys[k]: value for k, value in built.items()}
             if workers > 1:  # the longest first: no worker is left with a long one at the end
                 batches.sort(key=lambda batch: -_work(missing[batch[0]]) * len(batch))
             if workers == 1:
-                self._simulate_here(batches, missing, targets, bar, task)
+                self._simulate_here(batches, missing, targets, bar, task, packings)
             else:
-                self._simulate_pool(batches, missing, targets, workers, bar, task)
+                self._simulate_pool(batches, missing, targets, workers, bar, task, packings)
         self.simulated += len(missing)
         return targets
 
     @staticmethod
-    def _simulate_here(batches, missing, targets, bar: Progress, task) -> None:
+    def _simulate_here(batches, missing, targets, bar: Progress, task, packings) -> None:
         done = 0
         for batch in batches:
             if len(batch) > 1:
                 bar.update(task, description=f"{len(batch)} runs together")
                 _simulate_together([missing[key] for key in batch],
-                                   [targets[key] for key in batch])
+                                   [targets[key] for key in batch],
+                                   [packings.get(key) for key in batch])
                 done += len(batch)
                 bar.update(task, completed=done)
                 continue
@@ -240,19 +248,19 @@ class RunCache:
             def step(steps: int, total: int) -> None:
                 bar.update(task, completed=done + steps / max(total, 1))
 
-            _simulate_one(config, path, progress=step)
+            _simulate_one(config, path, progress=step, packings=packings.get(batch[0]))
             done += 1
             bar.update(task, completed=done)
 
     def _simulate_pool(self, batches, missing, targets, workers: int, bar: Progress,
-                       task) -> None:
+                       task, packings) -> None:
         # granchan.batch.executor's local workers: spawned (forking a process that
         # has started Numba/OpenMP threads can deadlock), loading the kernels from
         # Numba's cache, and kept for the cache's next ensure() (a report asks four
         # times); on Ctrl-C none starts a run and all are gone on return; a worker
         # that dies costs only its batch (retried once).
-        items = [tuple((missing[key].toml, missing[key].name, str(targets[key]))
-                       for key in batch) for batch in batches]
+        items = [tuple((missing[key].toml, missing[key].name, str(targets[key]),
+                        packings.get(key)) for key in batch) for batch in batches]
         if self._executor is None:
             from granchan.batch.sweep import warm_up  # (the kernels loaded before any task)
 
