@@ -36,6 +36,8 @@ run: $(STAMP)  ## simulate the default config (CONFIG=configs/hex121.toml)
 # The suite is CPU-bound and these machines have 2 cores: pytest-xdist runs it in
 # TEST_JOBS processes (TEST_JOBS=1 make test: one). --durations lists the slowest.
 TEST_JOBS ?= 2
+# the figures' own 11 runs: in one process (it runs beside the report's JOBS workers)
+FIGURE_RUN_JOBS ?= 1
 test: $(STAMP)  ## the whole test suite, slow validations included (what CI runs)
 	$(PY) -m pytest -q -n $(TEST_JOBS) --durations=15
 
@@ -103,7 +105,7 @@ report: $(FIG_DIR)/REPORT.md  ## figures/REPORT.md: the paper's numbers vs granc
 
 # All runs the figures need, simulated JOBS at a time before any figure is drawn.
 $(RUNS_STAMP): $(CHAIN_CONFIGS) $(VARIANT_CONFIGS) $(SPEED_CONFIGS) $(SIM_CODE) | $(STAMP)
-	$(GRANCHAN) plot all --runs-only --jobs $(JOBS) --cache $(CACHE)
+	$(GRANCHAN) plot all --runs-only --jobs $(FIGURE_RUN_JOBS) --cache $(CACHE)
 	@touch $@
 
 # Every figure in one process (a process per figure spent ~2 s each on start-up
