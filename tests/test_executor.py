@@ -153,3 +153,23 @@ def test_process_executor_keeps_its_workers_between_maps_until_closed():
     assert second <= first and len(first) <= 2
     executor.close()
     assert not executor._live and not any(p.is_alive() for p in processes)
+
+
+def test_a_workers_sigterm_exit_raised_inside_a_callback_exits_without_a_traceback():
+    """A worker's SIGTERM unwinds as SystemExit; landing in a weakref callback (where Python
+    prints "Exception ignored in ..." and a traceback instead of raising: seen in a sweep's
+    Ctrl-C test under load), the worker's unraisable hook exits with the signal's code."""
+    import subprocess
+    import sys
+
+    code = "\n".join([
+        "import gc, sys, weakref",
+        "from granchan.batch.worker_signals import _exit_if_unraisable_exit",
+        "sys.unraisablehook = _exit_if_unraisable_exit",
+        "class A: pass",
+        "def callback(ref): raise SystemExit(143)",
+        "a = A(); r = weakref.ref(a, callback)",
+        "del a; gc.collect()",
+        "print('not reached')"])
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert (done.returncode, done.stdout, done.stderr) == (143, "", "")

@@ -44,13 +44,12 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-import threading
 from collections import deque
-from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing.connection import wait as connection_wait
 from typing import Any, Callable, Iterable, Iterator
 
+from granchan.batch.worker_signals import sigint_ignored_in_children, worker_start
 from granchan.errors import ConfigError, GranchanError, Interrupted
 
 __all__ = ["TaskOutcome", "Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor",
@@ -149,53 +148,13 @@ class SerialExecutor(Executor):
             yield outcome
 
 
-@contextmanager
-def sigint_ignored_in_children():
-    """Processes spawned inside this block start with SIGINT ignored.
-
-    An ignored signal stays ignored across exec, and Python then installs no
-    KeyboardInterrupt handler, so a Ctrl-C that reaches the process group
-    while a spawned worker is still starting (importing granchan and Numba,
-    before its initializer runs) cannot print a traceback from it. The
-    parent ignores SIGINT only while it starts the processes (main thread
-    only: elsewhere signals cannot be set, and nothing is changed).
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def _worker_start(warm_up):
-    """Initializer of a local worker process: signals, then the caller's warm-up."""
-    # Ctrl-C reaches the whole process group: the parent handles it and
-    # stops the workers with SIGTERM, which unwinds as SystemExit.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _exit_on_term)
-    if warm_up is not None:
-        warm_up()
-
-
-def _exit_on_term(signum, frame):
-    # The first SIGTERM unwinds the worker; a second one (the group's SIGTERM, then the
-    # parent's terminate()) must not raise again inside the exit's own atexit callbacks,
-    # which prints "Exception ignored in atexit callback" and a traceback on the terminal
-    # (seen under load). The parent kills a worker that is not gone after its grace.
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    raise SystemExit(128 + signum)
-
-
 def _worker_main(connection, warm_up) -> None:
     """A local worker: tasks from ``connection`` one at a time until it sends None.
 
     SIGTERM (the parent stopping on Ctrl-C) unwinds the task as SystemExit and
     ends the process, so a stopped worker never starts another task.
     """
-    _worker_start(warm_up)
+    worker_start(warm_up)
     while True:
         try:
             message = connection.recv()
