@@ -224,3 +224,19 @@ def test_simulate_many_with_outputs_writes_each_run_file_from_rows_on_disk(
     assert not list((tmp_path / "again").glob(".*.tmp"))  # the row files are gone
     with pytest.raises(ValueError, match="2 outputs for 3 configs"):
         granchan.simulate_many(configs, outputs=files[:2])
+
+
+def test_simulate_many_with_outputs_writes_runs_that_ran_alone_whole(write_config, tmp_path,
+                                                                    monkeypatch):
+    """A 3D run and one recording contacts run alone (simulate): their files are run.save's
+    too, byte for byte, orientations and contact frames included."""
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
+    path = write_config(TWO_BEADS)
+    configs = [granchan.load_config(path, {"geometry.dimension": 3}),
+               granchan.load_config(path, {"output.contacts": True})]
+    saved = [run.save(tmp_path / f"saved{k}.h5")
+             for k, run in enumerate(granchan.simulate(c) for c in configs)]
+    files = [tmp_path / "out" / f"run{k}.h5" for k in range(2)]
+    runs = granchan.simulate_many(configs, outputs=files)
+    assert runs[0].dimension == 3 and runs[1].contacts is not None
+    assert [f.read_bytes() for f in files] == [f.read_bytes() for f in saved]

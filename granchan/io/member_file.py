@@ -11,7 +11,9 @@ member's files have. :meth:`MemberFile.resume` keeps that many (the rows after t
 checkpoint are written again). :meth:`MemberFile.finish` writes the run file with
 :func:`granchan.io.runfile.write_run` from the rows mapped back from disk
 (``np.memmap``), so it is byte for byte the file of the run held in memory,
-however the batch's chunks (or a Ctrl-C and resume) split the appends.
+however the batch's chunks (or a Ctrl-C and resume) split the appends. A member
+that ran alone (``simulate``: a 3D run, one recording contacts) hands over its
+whole Run (:meth:`MemberFile.take`), which is written as it is.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ class MemberFile:
         self.partials = member_partials(self.path)
         self.files = None  # (samples, states), open for appending
         self.widths = (0, 0)  # floats a sample row and a state row hold
+        self.whole = None  # a member that ran alone: its Run (take)
 
     def start(self, packing) -> None:
         """Empty row files for a run of ``packing``."""
@@ -61,6 +64,7 @@ class MemberFile:
 
     def _open(self, packing, mode: str) -> None:
         self.close()
+        self.whole = None
         self.n, self.n_sensors = packing.size, len(packing.sensors)
         self.widths = (self.n_sensors + N_ENERGY, 6 * self.n)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -81,12 +85,10 @@ class MemberFile:
         self.files[1].write(block.tobytes())
 
     def take(self, run) -> None:
-        """Files holding the whole of ``run`` (a member that ran alone)."""
-        self.start(run.packing)
-        self.append_samples(run.sensor_force,
-                            np.column_stack([run.energy[t] for t in run.energy]))
-        self.append_states({name: getattr(run, name)
-                            for name in ("position", "velocity", "angle", "omega")})
+        """A member that ran alone (``simulate``: a 3D run, one recording contacts, a group
+        of one): its whole Run, held as it is and written by :meth:`finish`."""
+        self.close()
+        self.whole = run
 
     def flush(self) -> None:
         """Flush the rows so far to the files (before a checkpoint counts them)."""
@@ -108,7 +110,9 @@ class MemberFile:
 
     def rows(self, run):
         """``run`` (a batch member's Run, which holds only its energy) with its sensor
-        forces and states mapped from the files."""
+        forces and states mapped from the files (a member that ran alone: its Run)."""
+        if self.whole is not None:
+            return self.whole
         samples, states = self._mapped(0), self._mapped(1)
         n, k = self.n, len(states)
         return dataclasses.replace(
