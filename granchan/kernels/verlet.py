@@ -189,10 +189,10 @@ def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, 
     Order: at step 0, one evaluation at the initial state (truncating, and
     sampling/outputting step 0). Then per step: (1) if a particle moved more
     than half the skin since the lists were built, return REBUILD; (2) kick,
-    drift and velocity prediction; (3) mid-step slip update; (4) first half
-    of the ledger trapezoid; (5) evaluation (truncating; sampling on sample
-    steps); (6) velocity correction and second ledger half; (7) samples,
-    stability checks and outputs of the new step.
+    drift and velocity prediction; (3) first half of the ledger trapezoid;
+    (4) evaluation, each contact's mid-step slip update just before its law
+    (truncating; sampling on sample steps); (5) velocity correction and second
+    ledger half; (6) samples, stability checks and outputs of the new step.
     Returns (status, step reached, largest overlap / R over the samples).
     """
     n, at, probe, position = dem.loop_start(state, contacts, bodies, outputs)
