@@ -135,8 +135,6 @@ def simulate_many(configs: Sequence[Config], threads: int = 1, *,
     if not all(done for _, done in outcomes):
         if store is not None:  # (the finished ones too: the rerun takes them as they are)
             for batch, _ in outcomes:
-                for sink in batch.sinks or ():
-                    sink.flush()
                 store.save(batch.configs, *batch.saved())
         kept = " (every batch checkpointed)" if store is not None else ""
         raise Interrupted(f"interrupted: {tally.finished} of {len(configs)} runs finished"
@@ -207,8 +205,6 @@ def _run_batch(members: list, *, stop=None, store=None, tally=None,
             tally.share(b)
         interval = getattr(store, "interval", 0)
         if interval > 0 and time.monotonic() - last[0] >= interval and not b.finished:
-            for sink in lane_sinks or ():  # (the rows the checkpoint counts are on disk)
-                sink.flush()
             store.save(configs, *b.saved())
             last[0] = time.monotonic()
 

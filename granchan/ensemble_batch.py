@@ -64,11 +64,9 @@ class Batch:
         n_samples = self.total_steps // solver.sensor_every + 1
         n_states = self.total_steps // solver.output_every + 1
         zeros = ensemble.zeros  # (on pages of their own: another thread's batch shares none)
-        # rows recorded so far: by the running lanes, and by each lane (a stopped one's stay)
-        self.samples = self.states = 0
-        self.end = 0  # one past the last step the running lanes recorded
+        self.end = 0  # one past the last step the running lanes recorded (rows: recorded)
         self.row0 = (0, 0)  # streamed: the first sample and state row the buffers hold
-        self.lane_rows = np.zeros((width, 2), np.int64)
+        self.lane_rows = np.zeros((width, 2), np.int64)  # each lane's rows in its sink
         self.initial_energy = zeros(width)
         self.outputs = None
         if sinks is None:  # in memory: the whole run's rows
@@ -227,7 +225,10 @@ class Batch:
                     self.pair_plastic, self.wall_plastic, self.topology, options,
                     schedule, *self.reference, self.outputs, self.lanes, self.probe)
             pace.observe(self.step - start, time.perf_counter() - began)
-            self._recorded()
+            # one past the last step recorded (as TimeLoop's: RK4 records a step before
+            # taking it, and the last step; Verlet after)
+            self.end = self.step + 1 if self.verlet or self.step >= self.total_steps \
+                else self.step
             if status == dem.REBUILD:
                 self._rebuild()
             if on_chunk is not None:
@@ -242,13 +243,14 @@ class Batch:
         if self.sinks is None:
             return self.schedule._replace(step_end=step_end)
         se, oe = self.schedule.sensor_every, self.schedule.output_every
-        for _ in range(2):
-            last = min(step_end, (self.row0[1] + self.frames) * oe - 1,
+
+        def last_step():  # the last step whose rows the buffers hold from their first row
+            return min(step_end, (self.row0[1] + self.frames) * oe - 1,
                        (self.row0[0] + self.rows) * se - 1)
-            if last > self.step:
-                break
+
+        if last_step() <= self.step:
             self.commit()  # (the buffers are full)
-        step_end = min(max(self.step + 1, last), self.total_steps)
+        step_end = min(max(self.step + 1, last_step()), self.total_steps)
         self._buffers(step_end // se - self.row0[0] + 1, step_end // oe - self.row0[1] + 1)
         return self.schedule._replace(step_end=step_end, sample_row0=self.row0[0],
                                       state_row0=self.row0[1])
@@ -271,12 +273,10 @@ class Batch:
             new[:, :old.shape[1]] = old  # (rows not yet handed over stay)
         self.outputs = fresh
 
-    def _recorded(self) -> None:
-        """After a kernel call: the rows the running lanes have recorded (as TimeLoop's:
-        RK4 records a step before taking it, and the last step; Verlet after)."""
-        se, oe = self.schedule.sensor_every, self.schedule.output_every
-        self.end = self.step + 1 if self.verlet or self.step >= self.total_steps else self.step
-        self.samples, self.states = -(-self.end // se), -(-self.end // oe)
+    def recorded(self, end: int | None = None) -> tuple[int, int]:
+        """(sample rows, state rows) recorded before step ``end`` (default :attr:`end`)."""
+        end = self.end if end is None else end
+        return -(-end // self.schedule.sensor_every), -(-end // self.schedule.output_every)
 
     def commit(self) -> None:
         """Streamed: hand each lane's rows held in the buffers to its sink
@@ -286,12 +286,11 @@ class Batch:
         the rows in the sinks)."""
         if self.sinks is None:
             return
-        se, oe = self.schedule.sensor_every, self.schedule.output_every
         out, (first_sample, first_state) = self.outputs, self.row0
         for b, sink in enumerate(self.sinks):
             lane_end = self.end if self.lanes.status[b] == ensemble.RUNNING else \
                 min(self.end, int(self.lanes.stopped[b]))
-            samples, states = -(-lane_end // se), -(-lane_end // oe)
+            samples, states = self.recorded(lane_end)
             had_samples, had_states = (int(k) for k in self.lane_rows[b])
             if samples > had_samples:
                 rows = slice(had_samples - first_sample, samples - first_sample)
@@ -302,11 +301,7 @@ class Batch:
                                     "velocity": out.velocity[b, rows],
                                     "angle": out.angle[b, rows], "omega": out.omega[b, rows]})
             self.lane_rows[b] = max(samples, had_samples), max(states, had_states)
-        self.row0 = (self.samples, self.states)
-
-    def results(self) -> list[Run]:
-        """Each lane's Run, once :meth:`run` is done (in memory)."""
-        return [self.result(b) for b in range(self.width)]
+        self.row0 = self.recorded()
 
     @property
     def finished(self) -> bool:
@@ -330,8 +325,11 @@ class Batch:
         counters = {"step": self.step, "width": self.width}
         if self.sinks is not None:  # streamed: the rows are in the sinks; how many each has
             self.commit()
+            for sink in self.sinks:  # (on disk: the checkpoint counts them)
+                sink.flush()
             arrays["lane_rows"] = self.lane_rows
-            counters.update(samples=self.samples, states=self.states, end=self.end)
+            samples, states = self.recorded()
+            counters.update(samples=samples, states=states, end=self.end)
         else:  # the outputs' rows up to this step (the rest are still zeros)
             solver = self.configs[0].solver
             rows = {"sensor_force": self.step // solver.sensor_every + 1,
@@ -354,8 +352,8 @@ class Batch:
         self.step = int(counters["step"])
         if self.sinks is not None:  # (the caller keeps only these rows of each sink)
             self.lane_rows[:] = arrays["lane_rows"]
-            self.samples, self.states = int(counters["samples"]), int(counters["states"])
-            self.end, self.row0 = int(counters["end"]), (self.samples, self.states)
+            self.end = int(counters["end"])
+            self.row0 = self.recorded()
             self.initial_energy[:] = arrays["outputs/initial_energy"]
         else:
             into(self.outputs, "outputs")
