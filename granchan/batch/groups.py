@@ -137,7 +137,7 @@ def run_group(group: Group) -> list[TaskOutcome]:
     from granchan.io.member_file import MemberFile
 
     runs, failed = None, False
-    # each point's rows go to its (partial) run file as the batch runs
+    # each point's rows go to its hidden row files as the batch runs
     sinks = [MemberFile(task.output, config) for task, config in zip(tasks, configs)]
     with interrupt_flag() as interrupted:
         try:
@@ -158,8 +158,7 @@ def run_group(group: Group) -> list[TaskOutcome]:
                     sink.close()
     if failed:  # a batch that fails: point by point, each reported alone (signals as usual)
         for sink in sinks:
-            for partial in sink.partials:
-                partial.unlink(missing_ok=True)
+            sink.discard()
         return [call_task(_run_alone, k, task) for k, task in enumerate(tasks)]
     if runs is None:  # stopped by a signal, checkpointed: stop as the signal would have
         if interrupted():
@@ -197,8 +196,8 @@ def _write(item) -> dict:
 
 
 def _finish(item) -> dict:
-    """run_point's value for a batch member whose rows its file already holds: the file
-    finished and renamed into place, its summary read back from it."""
+    """run_point's value for a batch member whose rows its row files hold: its summary
+    from those rows, then its run file written from them."""
     from granchan.batch.sweep_index import summarize
 
     sink, run = item

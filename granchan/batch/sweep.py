@@ -59,7 +59,7 @@ from granchan.batch.sweep_index import (  # noqa: F401  (re-exported)
     INDEX_NAME, SUMMARY_COLUMNS, summarize, write_index)
 from granchan.errors import ConfigError, InputError, Terminated
 from granchan.io.atomic import stray_temporaries
-from granchan.io.member_file import member_partials
+from granchan.io.member_file import member_partials, remove_partials
 from granchan.io.compare import replacing_problem
 from granchan.model.config import Config, load_config, parse_override
 
@@ -305,8 +305,7 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
         for stale in BatchCheckpoints(directory).held():
             stale.unlink(missing_ok=True)
         for point in points:  # (a stale batch's row files)
-            for partial in member_partials(point.output):
-                partial.unlink(missing_ok=True)
+            remove_partials(point.output)
     return result
 
 

@@ -35,6 +35,12 @@ def member_partials(path: str | Path) -> tuple[Path, Path]:
             path.parent / f".{path.name}.states.tmp")
 
 
+def remove_partials(path: str | Path) -> None:
+    """Remove the row files of the run file ``path`` (its run finished or started again)."""
+    for partial in member_partials(path):
+        partial.unlink(missing_ok=True)
+
+
 class MemberFile:
     """One member's rows on disk, then its run file at ``path`` for ``config``."""
 
@@ -125,10 +131,13 @@ class MemberFile:
         """Write the run file (:func:`write_run`, atomically, with its sidecar) of ``run``
         with the rows of the files, remove the files; returns the path."""
         write_run(self.path, self.config, self.rows(run))
-        self.close()
-        for partial in self.partials:
-            partial.unlink(missing_ok=True)
+        self.discard()
         return self.path
+
+    def discard(self) -> None:
+        """Close and remove the row files (the run file, if any, stays)."""
+        self.close()
+        remove_partials(self.path)
 
     def close(self) -> None:
         """Close the files (they stay, for a resume)."""
