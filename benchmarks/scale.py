@@ -52,7 +52,9 @@ def case(n: int, integrator: str, threads: int, steps: int) -> dict:
              packing=packing)
     setup = time.perf_counter() - start
     total = math.inf
+    result = None
     for _ in range(REPEATS):  # best of: the least disturbed by other processes
+        del result  # (the last repeat's frames would count twice in the peak)
         start = time.perf_counter()
         result = simulate(config, packing=packing)
         total = min(total, time.perf_counter() - start)

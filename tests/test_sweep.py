@@ -12,6 +12,7 @@ from conftest import invoke, sigint_default
 from granchan.cli.run import run_experiment
 from granchan.errors import ConfigError, InputError
 from granchan.kernels.dem import ENERGY_TERMS
+from granchan.model.config import load_config, parse_override
 from granchan.batch.groups import group_tasks
 from granchan.batch.sweep import (Axis, SweepInterrupted, parse_vary, plan_sweep, point_file_name,
                                   run_sweep, sweep_points)
@@ -397,12 +398,22 @@ def test_a_batch_in_a_worker_process_reports_its_progress(tmp_path):
     """--workers 2: the batch of 8 runs in a worker process, which sends the parent its
     points done (by their share of steps) after each chunk, so the bar moves before the
     batch finishes."""
-    seen = []
+    seen, clock = [], []
     run_sweep(CONFIG, ["striker.velocity=0.5:1.2:8"], overrides=SHORT, output_dir=tmp_path,
-              workers=2, partial=lambda done, total: seen.append((done, total)))
+              workers=2, partial=lambda done, total: seen.append((done, total)),
+              simulated=lambda seconds, total: clock.append((seconds, total)))
     assert seen and all(total == 8 for _, total in seen)
     fractions = [done for done, _ in seen]
     assert any(0 < f < 8 for f in fractions) and fractions == sorted(fractions)
+    # and the simulated time: the 8 points' durations in all, reached at the end, moving
+    # with the batch's steps before it (the same share of it as the points count)
+    duration = load_config(CONFIG, dict(parse_override(o) for o in SHORT)).solver.duration
+    assert all(total == pytest.approx(8 * duration) for _, total in clock)
+    times = [seconds for seconds, _ in clock]
+    assert times == sorted(times) and times[-1] == pytest.approx(8 * duration)
+    assert any(0 < t < 8 * duration for t in times)
+    running = [t for t in times if 0 < t < 8 * duration]
+    assert min(running) / (8 * duration) == pytest.approx(min(f for f in fractions if f > 0) / 8)
 
 
 def test_a_batched_sweep_builds_each_packing_once(tmp_path, monkeypatch):

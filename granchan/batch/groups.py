@@ -208,13 +208,17 @@ def _finish(item) -> dict:
 
 def grouped_outcomes(executor: Executor, tasks: Sequence, workers: int = 1,
                      notify: Callable[[str], None] | None = None,
-                     running: Callable[[float], None] | None = None) -> Iterator:
+                     running: Callable[[float], None] | None = None,
+                     simulated: Callable[[float], None] | None = None,
+                     duration: Callable[[object], float] = lambda task: 0.0) -> Iterator:
     """(task, outcome) for every task, batch by batch as the executor finishes them;
     closing the iterator closes the executor's map (stops the workers on Ctrl-C).
     notify(line) gets the one line saying which points run one by one and why, if any,
     before any runs (no silent fallback: ``granchan sweep`` prints it). running(points)
     (local executors): as batches run, the points of those not yet finished that are
-    done, counted by the share of their steps taken."""
+    done, counted by the share of their steps taken. simulated(seconds): the time the
+    tasks have simulated, finished ones (their ``duration(task)`` [s]) and running ones
+    (their share of it), as batches run and finish."""
     built: dict = {}  # (the plan's packings go with their batch: built once)
     groups, note = group_tasks_noted(tasks, workers, built)
     if note is not None and notify is not None:
@@ -224,16 +228,28 @@ def grouped_outcomes(executor: Executor, tasks: Sequence, workers: int = 1,
                    if len(group) > 1 and all(position[id(t)] in built for t in group) else None)
              for group in groups]
     shares: dict[int, float] = {}
+    # (a batch's members share their duration: the ensemble grouping keys on the steps)
+    spans = [sum(duration(task) for task in group) / len(group) for group in groups]
+
+    finished = [0.0]
+
+    def clock() -> None:
+        if simulated is not None:
+            simulated(finished[0] + sum(spans[k] * done for k, done in shares.items()))
 
     def moved(index: int, members) -> None:
         shares[index] = float(members)
-        running(sum(shares.values()))
+        if running is not None:
+            running(sum(shares.values()))
+        clock()
 
-    executor.on_progress = moved if running is not None else None
+    executor.on_progress = moved if running is not None or simulated is not None else None
     outcomes = executor.map(run_group, items)
     try:
         for outcome in outcomes:
             shares.pop(outcome.index, None)
+            finished[0] += spans[outcome.index] * len(groups[outcome.index])
+            clock()
             group = groups[outcome.index]
             for k, task in enumerate(group):
                 yield task, (outcome.value[k] if outcome.ok else TaskOutcome(

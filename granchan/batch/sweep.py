@@ -148,6 +148,7 @@ class PointResult:
     message: str = ""
     summary: dict = field(default_factory=dict)
     exit_code: int = 0
+    duration: float = 0.0  # its solver.duration [s] (0: an invalid point), for progress
 
     @property
     def ok(self) -> bool:
@@ -217,6 +218,7 @@ def plan_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fal
             point.message = f"point {index} ({describe_point(values)}): {exc}"
             task = None
         else:
+            point.duration = config.solver.duration
             if _is_complete(output, config):
                 point.status = "resumed"
                 task = None
@@ -237,7 +239,8 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
               overwrite: bool = True,
               notify: Callable[[str], None] | None = None,
               on_plan: Callable[[int, int], None] | None = None,
-              partial: Callable[[float, int], None] | None = None) -> SweepResult:
+              partial: Callable[[float, int], None] | None = None,
+              simulated: Callable[[float, float], None] | None = None) -> SweepResult:
     """Run a sweep (module docstring); returns every point's result, in point order.
 
     workers / scheduler choose the executor (granchan.batch.executor.make_executor)
@@ -245,8 +248,10 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
     each point finishes (resumed and failed points first); on_plan(done, total), once
     the plan is made and before anything runs (a bar's total). overwrite=False refuses
     (InputError, before anything runs) to replace a point's run file that holds a run
-    of another config. notify(line) gets the one line saying which points run one by one
-    (not in an ensemble batch) and why, if any (granchan.batch.groups.grouped_outcomes).
+    of another config. As batches run, partial(done, total): the points done, running
+    ones by the share of their steps taken; simulated(seconds, total): the points' time
+    simulated, summed over those that run or resumed. notify(line) gets the one line
+    saying which points run one by one (not in an ensemble batch) and why, if any.
     Raises ConfigError (bad --vary / --set / config) before anything runs,
     and SweepInterrupted on Ctrl-C (or SIGTERM, where the caller raises Terminated for it,
     as ``granchan sweep`` does).
@@ -259,11 +264,14 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
     tasks = [task for _, task in planned if task is not None]
     result = SweepResult(directory, directory / INDEX_NAME, keys, points)
     done = 0
+    clock = _SimulatedClock(points, simulated)
     if on_plan is not None:
         on_plan(sum(p.status in ("resumed", "failed") for p in points), len(points))
+    clock.running(0.0)
     for point in points:
         if point.status == "resumed":
             _read_summary(point)
+            clock.resume(point)
         if point.status in ("resumed", "failed"):
             done += 1
             if progress is not None:
@@ -279,8 +287,10 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
     running = None if partial is None else (lambda extra: partial(done + extra, len(points)))
     try:
         if tasks:
-            outcomes = grouped_outcomes(executor, tasks, workers or default_workers(), notify,
-                                        running)
+            outcomes = grouped_outcomes(
+                executor, tasks, workers or default_workers(), notify,
+                running, None if simulated is None else clock.running,
+                duration=lambda task: points[task.index].duration)
             try:
                 for task, outcome in outcomes:
                     point = points[task.index]
@@ -299,14 +309,20 @@ def run_sweep(config_path: str | Path, vary: Sequence[str], *, zip_: bool = Fals
         if own and executor is not None:
             executor.close()
     write_index(result)
-    if all(point.ok for point in points):  # no batch left to continue: no checkpoint either
-        from granchan.io.checkpoint import BatchCheckpoints
-
-        for stale in BatchCheckpoints(directory).held():
-            stale.unlink(missing_ok=True)
-        for point in points:  # (a stale batch's row files)
-            remove_partials(point.output)
+    if all(point.ok for point in points):
+        _remove_stale(directory, points)
     return result
+
+
+def _remove_stale(directory: Path, points: Sequence[PointResult]) -> None:
+    """A finished sweep leaves no batch to continue: no checkpoint, nor a stale batch's
+    row files."""
+    from granchan.io.checkpoint import BatchCheckpoints
+
+    for stale in BatchCheckpoints(directory).held():
+        stale.unlink(missing_ok=True)
+    for point in points:
+        remove_partials(point.output)
 
 
 def _record(point: PointResult, outcome) -> None:
@@ -336,6 +352,23 @@ def _settle_interrupted(points: Sequence[PointResult], tasks: Sequence[PointTask
         if point.status == "interrupted" and _is_complete(point.output, task.config()):
             point.status = "complete"
             _read_summary(point)
+
+
+class _SimulatedClock:
+    """The simulated time of a sweep's points, for run_sweep's ``simulated`` callback:
+    the resumed points' durations plus what the batches have simulated (``running``)."""
+
+    def __init__(self, points: Sequence[PointResult], report):
+        self.report, self.resumed = report, 0.0
+        self.total = sum(p.duration for p in points if p.status != "failed")
+
+    def resume(self, point: PointResult) -> None:
+        self.resumed += point.duration
+        self.running(0.0)
+
+    def running(self, seconds: float) -> None:
+        if self.report is not None:
+            self.report(min(self.resumed + seconds, self.total), self.total)
 
 
 def _remove_partial(points: Sequence[PointResult]) -> None:

@@ -77,3 +77,10 @@ def count_progress(name: str, show: bool, unit: str = "simulations"):
             bar.update(task, completed=done, total=total)
 
         yield progress
+
+
+def simulated_text(seconds: float, total: float) -> str:
+    """``simulated 12.5/50 ms``: a batch's (or sweep's) simulated time of its total, in
+    ms below 10 s of it, else in s."""
+    scale, unit = (1e3, "ms") if total < 10.0 else (1.0, "s")
+    return f"simulated {seconds * scale:.3g}/{total * scale:.3g} {unit}"

@@ -14,6 +14,7 @@ from rich.table import Table
 
 from granchan.cli._app import app, console, fail, friendly, out
 from granchan.cli.notes import closure_warning, follower_notes
+from granchan.cli.progress import simulated_text
 from granchan.model.config import load_config, parse_override
 
 if TYPE_CHECKING:
@@ -112,10 +113,10 @@ def sweep_cli(
         for line in sweep_notes(config, vary, set_):
             console.print(line, soft_wrap=True, highlight=False, markup=False)
     columns = (TextColumn("[bold]sweep[/]"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("points"), TimeElapsedColumn(), TextColumn("ETA"),
-               TimeRemainingColumn())
+               TextColumn("points"), TextColumn("{task.fields[simulated]}"),
+               TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
     with Progress(*columns, console=console, transient=True, disable=quiet) as bar:
-        task = bar.add_task("points", total=None)
+        task = bar.add_task("points", total=None, simulated="")
 
         def advance(point, done, total):
             bar.update(task, completed=done, total=total)
@@ -132,6 +133,9 @@ def sweep_cli(
         def running(done, total):  # running batches (local workers too): points by steps
             bar.update(task, completed=done, total=total)
 
+        def clock(seconds, total):  # the points' simulated time, summed over the points
+            bar.update(task, simulated=simulated_text(seconds, total))
+
         def note(line):  # which points run one by one, and why (not silently; -q: quiet)
             if not quiet:
                 console.print(escape(line), highlight=False, soft_wrap=True)
@@ -140,7 +144,7 @@ def sweep_cli(
             result = run_sweep(config, vary, zip_=zip_, overrides=set_, output_dir=output,
                                workers=workers, scheduler=scheduler, progress=advance,
                                overwrite=overwrite, notify=note, on_plan=start,
-                               partial=running)
+                               partial=running, simulated=clock)
         except SweepInterrupted as stop:
             from granchan.io.checkpoint import BatchCheckpoints
 
