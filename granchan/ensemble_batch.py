@@ -2,8 +2,8 @@
 
 :class:`Batch` is what :func:`granchan.ensemble.simulate_many` runs for each
 group of configs that share contact candidates: the lane kernels
-(:mod:`granchan.kernels.ensemble`) called chunk by chunk
-(:class:`granchan.loop.Pace`), the shared candidate lists rebuilt when a
+(:mod:`granchan.kernels.ensemble`) called chunk by chunk by the driver of every
+run (:func:`granchan.loop.drive`), the shared candidate lists rebuilt when a
 running member has moved half a skin, each member's slips and Thornton
 histories carried over on its own, and :meth:`Batch.saved` /
 :meth:`Batch.restore` for checkpoints (everything carried between chunks, by
@@ -16,14 +16,12 @@ a checkpoint (:meth:`Batch.commit`), which then holds no rows.
 
 from __future__ import annotations
 
-import time
-
 import numba
 import numpy as np
 
 from granchan.kernels import dem, ensemble
 from granchan.kernels.neighbors import build_pairs, build_wall_contacts, carry_over
-from granchan.loop import Pace
+from granchan.loop import drive
 from granchan.model.config import Config
 from granchan.model.contact import (HERTZ_COLUMNS, N_COEFFICIENTS, pair_coefficients,
                                     wall_coefficients)
@@ -201,40 +199,38 @@ class Batch:
         (:meth:`results`), False where stop() said so at a chunk boundary.
 
         The kernel is called in chunks of about :data:`granchan.loop.CHUNK_SECONDS`
-        (:class:`granchan.loop.Pace`); where a chunk ends changes no number (the kernels
+        (:func:`granchan.loop.drive`, as a single run's); where a chunk ends changes no number (the kernels
         carry everything between calls). At a chunk boundary the batch is consistent:
         :meth:`saved` holds all it needs to go on. on_chunk(batch) after each chunk
         (progress, periodic checkpoints).
         """
+        done = drive(self, self._chunk, stop, on_chunk)
+        if done:
+            self.commit()
+        return done
+
+    def _chunk(self, steps: int) -> None:
+        """One kernel call of at most ``steps`` steps for every lane (then a list rebuild
+        if the kernel asked for one)."""
         options = law_options(self.configs[0])
-        pace = Pace()
-        while not self.finished:
-            if stop is not None and stop():
-                return False
-            began, start = time.perf_counter(), self.step
-            schedule = self._chunk_schedule(pace.steps)
-            if self.verlet:
-                status, self.step = ensemble.integrate_verlet(
-                    self.step, self.state, *self.scratch, self.carry, self.verlet_scratch,
-                    self.pair_rows, self.wall_rows, self.pair_plastic, self.wall_plastic,
-                    self.topology, options, schedule, *self.reference, self.outputs,
-                    self.lanes, self.probe)
-            else:
-                status, self.step = ensemble.integrate(
-                    self.step, self.state, *self.scratch, self.pair_rows, self.wall_rows,
-                    self.pair_plastic, self.wall_plastic, self.topology, options,
-                    schedule, *self.reference, self.outputs, self.lanes, self.probe)
-            pace.observe(self.step - start, time.perf_counter() - began)
-            # one past the last step recorded (as TimeLoop's: RK4 records a step before
-            # taking it, and the last step; Verlet after)
-            self.end = self.step + 1 if self.verlet or self.step >= self.total_steps \
-                else self.step
-            if status == dem.REBUILD:
-                self._rebuild()
-            if on_chunk is not None:
-                on_chunk(self)
-        self.commit()
-        return True
+        schedule = self._chunk_schedule(steps)
+        if self.verlet:
+            status, self.step = ensemble.integrate_verlet(
+                self.step, self.state, *self.scratch, self.carry, self.verlet_scratch,
+                self.pair_rows, self.wall_rows, self.pair_plastic, self.wall_plastic,
+                self.topology, options, schedule, *self.reference, self.outputs,
+                self.lanes, self.probe)
+        else:
+            status, self.step = ensemble.integrate(
+                self.step, self.state, *self.scratch, self.pair_rows, self.wall_rows,
+                self.pair_plastic, self.wall_plastic, self.topology, options,
+                schedule, *self.reference, self.outputs, self.lanes, self.probe)
+        # one past the last step recorded (as TimeLoop's: RK4 records a step before
+        # taking it, and the last step; Verlet after)
+        self.end = self.step + 1 if self.verlet or self.step >= self.total_steps \
+            else self.step
+        if status == dem.REBUILD:
+            self._rebuild()
 
     def _chunk_schedule(self, steps: int) -> dem.Schedule:
         """The next chunk's schedule: at most ``steps`` steps, and streamed no more rows

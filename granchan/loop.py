@@ -1,6 +1,7 @@
 """The chunked time loop: kernels called chunk by chunk, rows handed to a sink.
 
-:class:`TimeLoop` drives one run (built by ``granchan.simulation.prepare``):
+:class:`TimeLoop` drives one run (built by ``granchan.simulation.prepare``)
+with :func:`drive`, the chunk driver an ensemble batch runs on too:
 each chunk calls the integrator (``rk4.integrate`` or ``verlet.integrate``
 through the stepper) from the current step towards a chunk end, then hands
 the sample and state rows it recorded to the sink, rebuilds the contact
@@ -73,6 +74,26 @@ def outputs_for(n_samples: int, n_states: int, n: int, n_sensors: int,
                        np.zeros((n_states, n)), np.zeros((n_states, n)), initial_energy)
 
 
+def drive(runner, chunk, stop=None, on_chunk=None, pace: Pace | None = None) -> bool:
+    """The chunk driver of every run: a :class:`TimeLoop` and an ensemble batch
+    (granchan.ensemble_batch.Batch) alike. Calls ``chunk(steps)`` (a kernel call of at
+    most so many steps, which advances ``runner.step``) with chunk lengths from ``pace``
+    until ``runner.finished`` (True) or ``stop()`` says so at a chunk boundary (False);
+    on_chunk(runner) after each chunk, where the runner is consistent (progress,
+    checkpoints). Ctrl-C and SIGTERM reach it through ``stop`` (:func:`interrupt_flag`).
+    """
+    pace = pace if pace is not None else Pace()
+    while not runner.finished:
+        if stop is not None and stop():
+            return False
+        began, start = time.perf_counter(), runner.step
+        chunk(pace.steps)
+        pace.observe(runner.step - start, time.perf_counter() - began)
+        if on_chunk is not None:
+            on_chunk(runner)
+    return True
+
+
 class MemorySink:
     """Outputs for the whole run, preallocated (what ``simulate`` returns)."""
 
@@ -120,16 +141,7 @@ class TimeLoop:
         on_chunk(loop) is called after each chunk (a list rebuild included: the
         loop is consistent at every chunk boundary, so a checkpoint may be taken there).
         """
-        pace = pace if pace is not None else Pace()
-        while not self.finished:
-            if stop is not None and stop():
-                return False
-            began, start = time.perf_counter(), self.step
-            self.chunk(sink, pace.steps)
-            pace.observe(self.step - start, time.perf_counter() - began)
-            if on_chunk is not None:
-                on_chunk(self)
-        return True
+        return drive(self, lambda steps: self.chunk(sink, steps), stop, on_chunk, pace)
 
     def chunk(self, sink, steps: int) -> bool:
         """One kernel call of at most ``steps`` steps; True when it ended in a list rebuild."""
