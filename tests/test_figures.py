@@ -7,6 +7,7 @@ pixels; and that each image file is a real, non-empty image.
 """
 
 import math
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -306,6 +307,29 @@ def test_cache_runs_a_topology_group_as_one_batch_with_the_files_of_single_runs(
         write_run(alone, config, simulate(config))
         _assert_same_run_files(path, alone)
     assert cache.ensure(configs) == paths and cache.reused == 8  # found the batch's files
+
+
+def test_a_cache_batch_past_its_memory_bound_streams_its_rows_into_the_same_files(
+        tmp_path, monkeypatch):
+    """A batch whose rows pass cache.STREAM_ABOVE (here 0) streams them to row files as
+    it runs and writes each entry from them: byte for byte the entries of the batch that
+    held its rows, and no row file is left."""
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")  # (the files record when they were written)
+    configs = [load_config(text=CONFIG, overrides=[f"striker.velocity={0.4 + 0.1 * k}"],
+                           name=f"v{k}") for k in range(8)]
+    held = RunCache(tmp_path / "held", jobs=1, progress=False).ensure(configs)
+    monkeypatch.setattr("granchan.batch.cache.STREAM_ABOVE", 0)
+    streamed = []
+    import granchan.io.member_file as member_file
+
+    real = member_file.MemberFile.append_states
+    monkeypatch.setattr(member_file.MemberFile, "append_states",
+                        lambda self, rows: streamed.append(1) or real(self, rows))
+    paths = RunCache(tmp_path / "streamed", jobs=1, progress=False).ensure(configs)
+    assert streamed  # (the rows went through the row files)
+    for a, b in zip(held, paths):
+        assert Path(a).read_bytes() == Path(b).read_bytes()
+    assert not list((tmp_path / "streamed").glob(".*"))  # (no row file left)
 
 
 def test_cache_plan_splits_a_group_between_workers_and_keeps_small_groups_alone():

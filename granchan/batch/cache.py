@@ -108,16 +108,44 @@ def _simulate_together(configs: list[Config], paths: list[Path], packings=None) 
     """One :func:`granchan.simulate_many` batch (its runs are ``simulate``'s bit for bit,
     so are the files), each complete run written; raises SimulationError for an
     unstable one, after writing the batch's complete ones. packings: per config, as the
-    plan built them (or None), so they are not built again."""
+    plan built them (or None), so they are not built again; with them, a batch whose rows
+    pass :data:`STREAM_ABOVE` streams them to disk as it runs."""
     from granchan.ensemble import simulate_many
 
-    runs = simulate_many(configs, packings=packings)
-    for config, path, result in zip(configs, paths, runs):
-        if result.complete:
-            write_run(path, config, result)
+    sinks = None
+    built = packings is not None and all(p is not None for p in packings)
+    if built and sum(_row_bytes(c, p[1]) for c, p in zip(configs, packings)) > STREAM_ABOVE:
+        from granchan.io.member_file import MemberFile
+
+        sinks = [MemberFile(path, config) for config, path in zip(configs, paths)]
+    try:
+        runs = simulate_many(configs, packings=packings, sinks=sinks)
+        for k, (config, path, result) in enumerate(zip(configs, paths, runs)):
+            if result.complete:
+                write_run(path, config, result) if sinks is None else sinks[k].finish(result)
+    finally:
+        for sink in sinks or ():
+            sink.discard()  # (an unstable member's rows, or all on an error)
     for config, result in zip(configs, runs):
         if not result.complete:
             raise SimulationError(f"{config.name}: run stopped: {result.message}")
+
+
+# A batch whose rows would take more than this streams them to row files beside its
+# entries (granchan.io.member_file, as sweeps do), and writes each entry from them,
+# byte for byte the file of the rows held in memory; a smaller one holds them.
+STREAM_ABOVE = 512 * 2**20
+
+
+def _row_bytes(config: Config, packing) -> int:
+    """The bytes of a 2D run's sample and state rows (float64) on ``packing``."""
+    from granchan.kernels.dem import N_ENERGY
+
+    solver = config.solver
+    steps = int(round(solver.duration / solver.dt))
+    states = steps // solver.output_every + 1
+    samples = steps // solver.sensor_every + 1
+    return 8 * (states * packing.size * 6 + samples * (len(packing.sensors) + N_ENERGY))
 
 
 def _work(config: Config) -> float:
