@@ -2,14 +2,15 @@
 
 :func:`simulate_many` groups configs by what the ensemble kernel
 (:mod:`granchan.kernels.ensemble`) needs them to share: the particles
-(radii, masses, inertias, sensors, initial x), the walls, the time step,
+(radii, sensors, initial x), the walls, the time step,
 duration and sampling, the integrator (``solver.integrator``: RK4 batches run
 :func:`granchan.kernels.ensemble.integrate`, velocity-Verlet batches
 :func:`~granchan.kernels.ensemble.integrate_verlet`), the normal law (``contact.normal``:
 a batch is all Hertz or all Thornton) and the two model switches ``contact.coulomb_normal_force``
 and ``contact.torque_arm``; anything that only changes contact coefficients
 or the initial state (damping, friction, tangential model, wall stiffness,
-yield pressures, striker speed, precompression) may differ. Each group of two or
+yield pressures, striker speed, precompression), and the masses and inertias
+(a material's density, a striker's mass), may differ. Each group of two or
 more configs runs as one batch (with ``threads``, as up to that many batches,
 one per thread); the rest (``output.contacts``, a group of one) run through
 :func:`granchan.simulation.simulate` as before, and :func:`simulate_many` says so:
@@ -256,7 +257,7 @@ def group_key(config: Config, packing: Packing) -> tuple | None:
     solver = config.solver
     if alone_reason(config) is not None:
         return None
-    arrays = [packing.radius, packing.mass, packing.inertia, packing.wall_point,
+    arrays = [packing.radius, packing.wall_point,
               packing.wall_normal, np.asarray(packing.sensors), packing.position[:, 0]]
     if packing.wall_passes_striker is not None:
         arrays.append(np.asarray(packing.wall_passes_striker))

@@ -90,6 +90,9 @@ class Batch:
         if self.plastic:
             self.pair_plastic = self.wall_plastic = ensemble.Plastic(
                 *(ensemble.zeros((0, width)) for _ in range(5)))
+        # each member's own masses and inertias (N, B): a density may differ
+        self.mass = _aligned(np.stack([p.mass for p in packings], axis=1))
+        self.inertia = _aligned(np.stack([p.inertia for p in packings], axis=1))
         self.state = ensemble.new_fields(n, 0, 0, width)
         for b, p in enumerate(packings):
             self.state.x[:, b] = p.position[:, 0]
@@ -176,7 +179,7 @@ class Batch:
                                                               len(wall_keys), width)
         self.probe = ensemble.new_probe(len(pair_keys), self.n_sensors, width)
         self.topology = ensemble.Topology(pair_i, pair_j, wall_of, wall_particle, first.radius,
-                                          first.mass, first.inertia, first.wall_point,
+                                          self.mass, self.inertia, first.wall_point,
                                           first.wall_normal, self.sensor_slot,
                                           first.position[:, 0].copy())
 

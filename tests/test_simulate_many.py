@@ -56,6 +56,22 @@ def test_each_member_is_its_single_run_bit_for_bit(threads):
         assert_same_run(single, member)
 
 
+@pytest.mark.parametrize("integrator", ["rk4", "verlet"])
+def test_members_of_other_masses_share_a_batch_bit_for_bit(monkeypatch, integrator):
+    """Masses and inertias are each lane's own: members of other bead masses (a material's
+    density) run in one batch, each its single run bit for bit."""
+    runs = configs([[], ["material.mass=0.02"], ["material.mass=0.05", "contact.friction=0.3"]],
+                   [f"solver.integrator={integrator}"])
+    assert len({float(r.resolved["material"]["mass"]) for r in runs}) == 3
+    alone = [simulate(c) for c in runs]
+    monkeypatch.setattr("granchan.ensemble.simulate", lambda *a, **k: pytest.fail("alone"))
+    batched = simulate_many(runs)
+    assert len({r.steps for r in alone}) == 1 and alone[0].complete
+    assert not np.array_equal(alone[0].velocity, alone[1].velocity)  # (the masses matter)
+    for single, member in zip(alone, batched):
+        assert_same_run(single, member)
+
+
 def test_an_unstable_member_stops_alone():
     # a far too fast striker overlaps beyond the limit; the others finish
     runs = configs([[], ["striker.velocity=400.0"], ["contact.friction=0.2"]])

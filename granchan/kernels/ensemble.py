@@ -63,8 +63,9 @@ LawRows = namedtuple("LawRows", ["hertz", "k_coef", "cn_coef", "ct_coef", "mu"])
 Plastic = namedtuple("Plastic", ["history", "yield_overlap", "yield_force", "plastic_slope",
                                  "recovery"])
 HERTZ = Plastic(None, None, None, None, None)
-# What the lanes share: pair_i, pair_j (P,), wall_of, wall_particle (Q,), radius,
-# mass, inertia (N,), wall_point, wall_normal (W, 2), sensor_slot (N,), x0 (N,)
+# What the lanes share: pair_i, pair_j (P,), wall_of, wall_particle (Q,), radius (N,),
+# wall_point, wall_normal (W, 2), sensor_slot (N,), x0 (N,); and each lane's own
+# mass, inertia (N, B)
 Topology = namedtuple("Topology", ["pair_i", "pair_j", "wall_of", "wall_particle", "radius",
                                    "mass", "inertia", "wall_point", "wall_normal",
                                    "sensor_slot", "x0"])

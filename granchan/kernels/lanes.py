@@ -73,17 +73,16 @@ def record(lo, hi, step, state, topology, schedule, probe, outputs, lanes):
 @jit_noalias
 def energies(lo, hi, vx, vy, omega, mass, inertia, kinetic, rotation):
     """Each lane's kinetic and rotational energy, summed over particles in the scalar
-    kernel's order (a sum per lane, the lanes in vectors)."""
+    kernel's order (a sum per lane, the lanes in vectors); mass, inertia (N, B): each
+    lane's own."""
     first, end = unsigned(lo, hi)
     for b in range(first, end):
         kinetic[b] = 0.0
         rotation[b] = 0.0
     for p in range(mass.shape[0]):
-        half_mass = 0.5 * mass[p]
-        half_inertia = 0.5 * inertia[p]
         for b in range(first, end):
-            kinetic[b] += half_mass * (vx[p, b] * vx[p, b] + vy[p, b] * vy[p, b])
-            rotation[b] += half_inertia * omega[p, b] * omega[p, b]
+            kinetic[b] += 0.5 * mass[p, b] * (vx[p, b] * vx[p, b] + vy[p, b] * vy[p, b])
+            rotation[b] += 0.5 * inertia[p, b] * omega[p, b] * omega[p, b]
 
 
 @jit(inline="always")
@@ -193,13 +192,14 @@ def clear(lo, hi, dx, dy, dvx, dvy, dangle, domega, vx, vy, omega):
 
 @jit_noalias
 def accelerations(lo, hi, dvx, dvy, domega, mass, inertia):
-    """End of an evaluation: force and torque sums to accelerations."""
+    """End of an evaluation: force and torque sums to accelerations (mass, inertia (N, B):
+    each lane's own)."""
     first, end = unsigned(lo, hi)
     for p in range(dvx.shape[0]):
         for b in range(first, end):
-            dvx[p, b] /= mass[p]
-            dvy[p, b] /= mass[p]
-            domega[p, b] /= inertia[p]
+            dvx[p, b] /= mass[p, b]
+            dvy[p, b] /= mass[p, b]
+            domega[p, b] /= inertia[p, b]
 
 
 @jit(inline="always")
