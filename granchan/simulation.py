@@ -37,7 +37,7 @@ import numpy as np
 
 from granchan.run import Run, rotation_angle
 from granchan.model.config import Config
-from granchan.model.contact import pair_coefficients, wall_coefficients
+from granchan.model.contact import identical_particles, pair_coefficients, wall_coefficients
 from granchan.model.geometry import Packing, build_packing
 from granchan.model.precompress import precompress
 from granchan.kernels import dem
@@ -110,6 +110,7 @@ class _Contacts:
         self.wall_of = self.wall_particle = np.empty(0, self.index)
         self.pair_slip = self.wall_slip = np.empty(0)
         self.pair_history = self.wall_history = np.empty(0)
+        self.one_row = identical_particles(packing, self.plastic)
 
     def rebuild(self, position: np.ndarray, pair_slip: np.ndarray, wall_slip: np.ndarray,
                 pair_history: np.ndarray, wall_history: np.ndarray):
@@ -142,8 +143,10 @@ class _Contacts:
         p = self.packing
         self.pair_i, self.pair_j = pair_i, pair_j
         self.wall_of, self.wall_particle = wall_of, wall_particle
+        # identical particles: one row for every pair (rows c * dem.row_step)
+        first, second = (pair_i[:1], pair_j[:1]) if self.one_row else (pair_i, pair_j)
         self.pair_coef = pair_coefficients(p.radius, p.mass, p.youngs_modulus, p.poisson_ratio,
-                                           pair_i, pair_j, **self.options, **self.pair_options)
+                                           first, second, **self.options, **self.pair_options)
         self.wall_coef = wall_coefficients(p.radius, p.mass, p.youngs_modulus, p.poisson_ratio,
                                            p.wall_normal_compliance, p.wall_shear_compliance,
                                            wall_particle, wall_of, **self.options,

@@ -326,3 +326,37 @@ def test_a_cold_first_run_says_it_compiles_in_one_line(tmp_path, write_config, m
     quiet = invoke("run", str(config), "-q", "-o", str(tmp_path / "q.h5"), "--set",
                    "solver.duration=1e-6")
     assert quiet.exit_code == 0 and "compiling" not in quiet.output and len(warmed) == 1
+
+
+@pytest.mark.parametrize("variant", [[], ["solver.integrator=verlet"],
+                                     ["contact.normal=thornton",
+                                      "material.yield_pressure=1.5e9"]],
+                         ids=["rk4", "verlet", "thornton"])
+def test_identical_beads_share_one_coefficient_row_with_the_same_numbers(monkeypatch, variant):
+    """Identical particles: one coefficient row serves every pair (dem.row_step), and the
+    run is bit for bit the run with a row per pair (walls, sliding, opened contacts and,
+    but for the plastic run, whose beads stay closer, list rebuilds included)."""
+    import granchan.simulation as simulation
+
+    config = load_config(text=WIDE_PACKING, overrides=variant + [
+        "striker.velocity=10.0", "solver.duration=1e-3"])  # (fast: lists rebuilt)
+    loop = simulation.prepare(config)
+    assert loop.contacts.pair_coef.shape[0] == 1 < len(loop.contacts.pair_i)
+    shared = simulation.simulate(config)
+    monkeypatch.setattr(simulation, "identical_particles", lambda *a: False)
+    assert len(simulation.prepare(config).contacts.pair_coef) == len(loop.contacts.pair_i)
+    per_pair = simulation.simulate(config)
+    assert shared.complete and (shared.rebuilds > 0 or "thornton" in str(variant))
+    for name in ("position", "velocity", "angle", "omega", "sensor_force"):
+        assert np.array_equal(getattr(shared, name), getattr(per_pair, name)), name
+    for term, series in shared.energy.items():
+        assert np.array_equal(series, per_pair.energy[term]), term
+
+
+def test_particles_that_differ_keep_a_row_per_pair():
+    import granchan.simulation as simulation
+
+    config = load_config("configs/disordered-chain.toml")
+    loop = simulation.prepare(config)
+    assert len(loop.contacts.pair_coef) == len(loop.contacts.pair_i) > 1
+    assert simulation.identical_particles(loop.packing, False) is False

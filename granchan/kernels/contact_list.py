@@ -23,7 +23,8 @@ def contact_list(y, n, n_wall, pair_i, pair_j, pair_coef, radius, coulomb_total,
 
     y: the integrated state vector (layout of :func:`granchan.kernels.dem.layout`,
     with the pair slips (and, for a plastic run, histories) of this candidate list
-    and n_wall wall contacts); pair_coef (P, 9) or (P, dem.HERTZ_COLUMNS) its rows.
+    and n_wall wall contacts); pair_coef (P, 9) or (P, dem.HERTZ_COLUMNS) its rows, or
+    one row for all (law.row_step).
     Returns (index (C,) int64 into the candidate list, normal force (C,) [N]
     (>= 0, pushes the beads apart), tangential force (C,) [N] (along
     t = (-n_y, n_x), n from i to j; the force on i is -f_n n - f_t t),
@@ -37,6 +38,7 @@ def contact_list(y, n, n_wall, pair_i, pair_j, pair_coef, radius, coulomb_total,
     tangential = np.empty(n_pairs)
     overlaps = np.empty(n_pairs)
     count = 0
+    step = law.row_step(pair_coef)
     for c in range(n_pairs):
         i = pair_i[c]
         j = pair_j[c]
@@ -46,14 +48,15 @@ def contact_list(y, n, n_wall, pair_i, pair_j, pair_coef, radius, coulomb_total,
             exact_arm)
         if not touch:
             continue
+        r = c * step
         result = contact_law(
             overlap, nx, ny, y[at.velocity + 2 * i] - y[at.velocity + 2 * j],
             y[at.velocity + 2 * i + 1] - y[at.velocity + 2 * j + 1],
             arm_i * y[at.omega + i] + arm_j * y[at.omega + j], y[at.pair_slip + c],
-            y[at.pair_history + c] if plastic else 0.0, pair_coef[c, 0], pair_coef[c, 1],
-            pair_coef[c, 2], pair_coef[c, 3], pair_coef[c, 4],
-            pair_coef[c, 5] if plastic else math.inf, pair_coef[c, 6] if plastic else 0.0,
-            pair_coef[c, 7] if plastic else 0.0, pair_coef[c, 8] if plastic else 0.0,
+            y[at.pair_history + c] if plastic else 0.0, pair_coef[r, 0], pair_coef[r, 1],
+            pair_coef[r, 2], pair_coef[r, 3], pair_coef[r, 4],
+            pair_coef[r, 5] if plastic else math.inf, pair_coef[r, 6] if plastic else 0.0,
+            pair_coef[r, 7] if plastic else 0.0, pair_coef[r, 8] if plastic else 0.0,
             coulomb_total, True, False)
         index[count] = c
         normal[count] = result[0]

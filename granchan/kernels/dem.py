@@ -54,16 +54,16 @@ N_ENERGY = len(ENERGY_TERMS)
 FRICTION_LOSS = 2  # index of D_c within the ledger block
 N_LEDGER = 5  # D_n, D_t, D_c, W_K, W_p: the integrated ledger terms
 
-# A Hertz run's coefficient rows: [A, K_coef, cn_coef, ct_coef, mu]
-# (granchan.model.contact's first columns); a plastic run's have Thornton's
-# four more (d_y, F_y, k_p, c_r), and its state carries each contact's history.
+# A Hertz run's coefficient rows: [A, K_coef, cn_coef, ct_coef, mu] (model.contact's first
+# columns); a plastic run's have Thornton's four more (d_y, F_y, k_p, c_r) and histories.
 HERTZ_COLUMNS = 5
 
 # Where each block starts in the state vector, and its total length.
 Layout = namedtuple("Layout", ["position", "velocity", "angle", "omega", "pair_slip",
                                "wall_slip", "pair_history", "wall_history", "ledger", "total"])
-# pair_i, pair_j (P,) int64; pair_coef (P, 9) or (P, HERTZ_COLUMNS); wall_of,
-# wall_particle (Q,) int64; wall_coef (Q, 9) or (Q, HERTZ_COLUMNS) (rows of
+# pair_i, pair_j (P,) int32; pair_coef (P, 9) or (P, HERTZ_COLUMNS), pair c's row c, or
+# one row for every pair (identical particles: simulation._Contacts; law.row_step);
+# wall_of, wall_particle (Q,) int32; wall_coef (Q, 9) or (Q, HERTZ_COLUMNS) (rows of
 # granchan.model.contact; 9 columns: a plastic run, see layout)
 ContactList = namedtuple("ContactList", ["pair_i", "pair_j", "pair_coef", "wall_of",
                                          "wall_particle", "wall_coef"])
@@ -146,6 +146,7 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     midpoint = mid_dt > 0.0
     mid_half = 0.5 * mid_dt
     n_pairs = pair_i.shape[0]
+    step = law.row_step(pair_coef)
     for k in range(2 * n):
         deriv[pos + k] = state[vel + k]
         deriv[vel + k] = 0.0
@@ -166,14 +167,12 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
             back[s] = 0.0
 
     for c in range(pair_i.shape[0]):
-        i = pair_i[c]
-        j = pair_j[c]
-        slot = at.pair_slip + c
-        held = at.pair_history + c
+        i, j, r = pair_i[c], pair_j[c], c * step  # (r: its coefficient row)
+        slot, held = at.pair_slip + c, at.pair_history + c
         if midpoint:
             state[slot] += mid_dt * midpoint_rates.mid_pair(
-                c, state, half_velocity, n, mid_half, pos, pair_i, pair_j, pair_coef, radius,
-                exact_arm)
+                c, r, state, half_velocity, n, mid_half, pos, pair_i, pair_j, pair_coef,
+                radius, exact_arm)
             slip_before[c] = state[slot]
         if plastic:
             deriv[held] = 0.0
@@ -193,10 +192,10 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
                 dx, dy, state[vel + 2 * i] - state[vel + 2 * j],
                 state[vel + 2 * i + 1] - state[vel + 2 * j + 1], state[om + i], state[om + j],
                 state[slot], state[held] if plastic else 0.0, radius[i], radius[j],
-                pair_coef[c, 0], pair_coef[c, 1], pair_coef[c, 2], pair_coef[c, 3],
-                pair_coef[c, 4], pair_coef[c, 5] if plastic else math.inf,
-                pair_coef[c, 6] if plastic else 0.0, pair_coef[c, 7] if plastic else 0.0,
-                pair_coef[c, 8] if plastic else 0.0, coulomb_total, exact_arm, truncate, False)
+                pair_coef[r, 0], pair_coef[r, 1], pair_coef[r, 2], pair_coef[r, 3],
+                pair_coef[r, 4], pair_coef[r, 5] if plastic else math.inf,
+                pair_coef[r, 6] if plastic else 0.0, pair_coef[r, 7] if plastic else 0.0,
+                pair_coef[r, 8] if plastic else 0.0, coulomb_total, exact_arm, truncate, False)
         if truncate:
             state[slot] = slip
             if plastic:

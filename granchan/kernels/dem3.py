@@ -93,6 +93,7 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
     n = radius.shape[0]
     n_pairs = pair_i.shape[0]
     plastic = pair_coef.shape[1] > HERTZ_COLUMNS
+    step = law.row_step(pair_coef)
     at = layout3(n, n_pairs, wall_of.shape[0], plastic)
     pos, vel, quat, om, led = at.position, at.velocity, at.angle, at.omega, at.ledger
     if not mid_on:  # (Verlet moves the positions itself)
@@ -148,7 +149,8 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
         xi_x = state[slot]
         xi_y = state[slot + 1]
         xi_z = state[slot + 2]
-        if mid_on and pair_coef[c, 1] > 0.0:
+        r = c * step  # (its coefficient row: law.row_step)
+        if mid_on and pair_coef[r, 1] > 0.0:
             # mid-step positions (s_n + s_n+1)/2 = s_n+1 - dt/2 v_h, velocities v_h, w_h
             mx = dx - mid_half * (half_velocity[3 * j] - half_velocity[3 * i])
             my = dy - mid_half * (half_velocity[3 * j + 1] - half_velocity[3 * i + 1])
@@ -183,10 +185,10 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
                 arm_i * state[om + 3 * i + 1] + arm_j * state[om + 3 * j + 1],
                 arm_i * state[om + 3 * i + 2] + arm_j * state[om + 3 * j + 2],
                 xi_x, xi_y, xi_z, state[held] if plastic else 0.0,
-                pair_coef[c, 0], pair_coef[c, 1], pair_coef[c, 2], pair_coef[c, 3],
-                pair_coef[c, 4], pair_coef[c, 5] if plastic else math.inf,
-                pair_coef[c, 6] if plastic else 0.0, pair_coef[c, 7] if plastic else 0.0,
-                pair_coef[c, 8] if plastic else 0.0, coulomb_total, truncate)
+                pair_coef[r, 0], pair_coef[r, 1], pair_coef[r, 2], pair_coef[r, 3],
+                pair_coef[r, 4], pair_coef[r, 5] if plastic else math.inf,
+                pair_coef[r, 6] if plastic else 0.0, pair_coef[r, 7] if plastic else 0.0,
+                pair_coef[r, 8] if plastic else 0.0, coulomb_total, truncate)
         if mid_on and (sx != xi_x or sy != xi_y or sz != xi_z):
             _note_change(changed, before, c, xi_x, xi_y, xi_z)
         if truncate or mid_on:

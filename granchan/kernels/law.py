@@ -230,5 +230,12 @@ def wall_law(x, y, vx, vy, omega, slip, history, radius, point_x, point_y, norma
             r_pl if touch else 0.0)
 
 
+@jit(forceinline=True)
+def row_step(pair_coef):
+    """Pair c's coefficient row is c * row_step: 1, or 0 where one row serves every pair
+    (identical particles: granchan.kernels.dem.ContactList)."""
+    return 0 if pair_coef.shape[0] == 1 else 1
+
+
 # these helpers compile in plastic's: their cache must follow its file
 _jit.stamp_with_sources(globals(), plastic, _jit, sys.modules[__name__])

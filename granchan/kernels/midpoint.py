@@ -48,11 +48,12 @@ def wall_slip_rate(dist, radius_i, vx, vy, omega_i, wall_nx, wall_ny, exact_arm)
 
 
 @jit(inline="always")
-def mid_pair(c, state, half_velocity, n, half, pos, pair_i, pair_j, pair_coef, radius,
+def mid_pair(c, row, state, half_velocity, n, half, pos, pair_i, pair_j, pair_coef, radius,
              exact_arm):
-    """Mid-step slip rate of pair contact c [m/s] (0 without tangential stiffness); pos:
-    where the positions start in ``state``; half_velocity (3N,): v_h, then w_h."""
-    if pair_coef[c, 1] <= 0.0:
+    """Mid-step slip rate of pair contact c [m/s] (0 without tangential stiffness), its
+    coefficients pair_coef[row]; pos: where the positions start in ``state``;
+    half_velocity (3N,): v_h, then w_h."""
+    if pair_coef[row, 1] <= 0.0:
         return 0.0
     i = pair_i[c]
     j = pair_j[c]

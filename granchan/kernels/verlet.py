@@ -113,6 +113,7 @@ def truncation_rates(state, deriv, slip_before, at, contacts, bodies):
     radius, _, _, wall_point, wall_normal = bodies
     pos, vel = at.position, at.velocity
     n_pairs = pair_i.shape[0]
+    step = law.row_step(pair_coef)
     extra_dc = 0.0
     extra_wk = 0.0
     for c in range(n_pairs):
@@ -129,7 +130,7 @@ def truncation_rates(state, deriv, slip_before, at, contacts, bodies):
         rate_n = ((state[vel + 2 * i] - state[vel + 2 * j]) * dx
                   + (state[vel + 2 * i + 1] - state[vel + 2 * j + 1]) * dy) / dist
         dc, wk = _pre_truncation_rates(before, after, deriv[at.pair_slip + c], overlap,
-                                       rate_n, pair_coef[c, 1])
+                                       rate_n, pair_coef[c * step, 1])
         extra_dc += dc
         extra_wk += wk
     for q in range(wall_of.shape[0]):

@@ -132,6 +132,7 @@ def truncation_rates3(state, deriv, half_velocity, dt, changed, before, at, cont
     pos, vel = at.position, at.velocity
     half = 0.5 * dt
     n_pairs = pair_i.shape[0]
+    step = law.row_step(pair_coef)
     extra_dc = 0.0
     extra_wk = 0.0
     for k in range(1, changed[0] + 1):
@@ -147,7 +148,7 @@ def truncation_rates3(state, deriv, half_velocity, dt, changed, before, at, cont
         if c < n_pairs:
             i = pair_i[c]
             j = pair_j[c]
-            k_coef = pair_coef[c, 1]
+            k_coef = pair_coef[c * step, 1]
             dist_sq = 0.0
             approach = 0.0
             for a in range(3):

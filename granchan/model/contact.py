@@ -108,6 +108,19 @@ def pair_coefficients(radius, mass, youngs_modulus, poisson_ratio, i, j, *, tang
     return rows
 
 
+def identical_particles(packing, plastic: bool) -> bool:
+    """Whether every particle's inputs to the pair coefficients (radius, mass, E, nu and,
+    for Thornton, the yield pressure) are the same bytes: then every pair's coefficient
+    row is the same numbers, and one row serves all (granchan.kernels.dem.ContactList;
+    40 bytes a Hertz pair, 72 a Thornton pair, less)."""
+    columns = [packing.radius, packing.mass, packing.youngs_modulus, packing.poisson_ratio]
+    if plastic:
+        columns.append(packing.yield_pressure)
+    table = np.ascontiguousarray(np.stack(columns, axis=1), dtype=np.float64)
+    keys = table.view(np.dtype((np.void, table.itemsize * table.shape[1]))).ravel()
+    return bool(len(keys) > 0 and (keys == keys[0]).all())
+
+
 def wall_coefficients(radius, mass, youngs_modulus, poisson_ratio, wall_normal_compliance,
                       wall_shear_compliance, particle, wall, *, tangential, friction,
                       axial_damping, rotational_damping, wall_stiffness, wall_damping,
