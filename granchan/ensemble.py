@@ -2,15 +2,16 @@
 
 :func:`simulate_many` groups configs by what the ensemble kernel
 (:mod:`granchan.kernels.ensemble`) needs them to share: the particles
-(radii, sensors, initial x), the walls, the time step,
+(their number, sensors and the order of their initial x), the walls, the time step,
 duration and sampling, the integrator (``solver.integrator``: RK4 batches run
 :func:`granchan.kernels.ensemble.integrate`, velocity-Verlet batches
 :func:`~granchan.kernels.ensemble.integrate_verlet`), the normal law (``contact.normal``:
 a batch is all Hertz or all Thornton) and the two model switches ``contact.coulomb_normal_force``
 and ``contact.torque_arm``; anything that only changes contact coefficients
 or the initial state (damping, friction, tangential model, wall stiffness,
-yield pressures, striker speed, precompression), and the masses and inertias
-(a material's density, a striker's mass), may differ. Each group of two or
+yield pressures, striker speed, precompression), and the radii, masses and
+inertias (a material's density, a bead size, each member its own disorder of radii),
+may differ. Each group of two or
 more configs runs as one batch (with ``threads``, as up to that many batches,
 one per thread); the rest (``output.contacts``, a group of one) run through
 :func:`granchan.simulation.simulate` as before, and :func:`simulate_many` says so:
@@ -52,7 +53,7 @@ from granchan.ensemble_batch import Batch as _Batch
 from granchan.errors import Interrupted
 from granchan.kernels import ensemble
 from granchan.model.config import Config
-from granchan.model.geometry import Packing, build_packing
+from granchan.model.geometry import Packing, build_packing, x0_ranks
 from granchan.model.precompress import precompress
 from granchan.run import Run
 from granchan.simulation import ensemble_supported, law_options, simulate
@@ -257,8 +258,9 @@ def group_key(config: Config, packing: Packing) -> tuple | None:
     solver = config.solver
     if alone_reason(config) is not None:
         return None
-    arrays = [packing.radius, packing.wall_point,
-              packing.wall_normal, np.asarray(packing.sensors), packing.position[:, 0]]
+    # (radii, masses and inertias are each lane's own; the initial x only as ranks)
+    arrays = [packing.wall_point, packing.wall_normal, np.asarray(packing.sensors),
+              x0_ranks(packing)]
     if packing.wall_passes_striker is not None:
         arrays.append(np.asarray(packing.wall_passes_striker))
     shapes = tuple(a.shape for a in arrays)

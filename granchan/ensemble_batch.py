@@ -25,7 +25,7 @@ from granchan.loop import drive
 from granchan.model.config import Config
 from granchan.model.contact import (HERTZ_COLUMNS, N_COEFFICIENTS, pair_coefficients,
                                     wall_coefficients)
-from granchan.model.geometry import Packing
+from granchan.model.geometry import Packing, x0_ranks
 from granchan.run import Run
 from granchan.simulation import (LEDGER_TOLERANCE, OVERLAP_LIMIT, _Contacts, law_options,
                                  run_result)
@@ -90,9 +90,12 @@ class Batch:
         if self.plastic:
             self.pair_plastic = self.wall_plastic = ensemble.Plastic(
                 *(ensemble.zeros((0, width)) for _ in range(5)))
-        # each member's own masses and inertias (N, B): a density may differ
-        self.mass = _aligned(np.stack([p.mass for p in packings], axis=1))
-        self.inertia = _aligned(np.stack([p.inertia for p in packings], axis=1))
+        # each member's own radii, masses and inertias (N, B) and half skin (B,)
+        self.radius, self.mass, self.inertia = (
+            _aligned(np.stack([getattr(p, name) for p in packings], axis=1))
+            for name in ("radius", "mass", "inertia"))
+        self.half_skin_sq = _aligned(np.array([(0.5 * c.skin) ** 2 for c in self.contacts]))
+        self.x0_rank = x0_ranks(first)  # (the same for every member: group_key)
         self.state = ensemble.new_fields(n, 0, 0, width)
         for b, p in enumerate(packings):
             self.state.x[:, b] = p.position[:, 0]
@@ -108,10 +111,10 @@ class Batch:
         first = self.packings[0]
         n_walls = max(len(first.wall_point), 1)
         pairs, walls = [self.pair_keys[:0]], [self.wall_keys[:0]]
-        for b, contacts in enumerate(self.contacts):
+        for b, (contacts, packing) in enumerate(zip(self.contacts, self.packings)):
             position = np.stack([self.reference[0][:, b], self.reference[1][:, b]], axis=1)
-            pair_i, pair_j = build_pairs(position, first.radius, contacts.skin)
-            wall_of, wall_particle = build_wall_contacts(position, first.radius,
+            pair_i, pair_j = build_pairs(position, packing.radius, contacts.skin)
+            wall_of, wall_particle = build_wall_contacts(position, packing.radius,
                                                          first.wall_point, first.wall_normal,
                                                          contacts.skin)
             if first.wall_passes_striker is not None and first.wall_passes_striker.any():
@@ -178,10 +181,10 @@ class Batch:
             self.verlet_scratch = ensemble.new_verlet_scratch(n, len(pair_keys),
                                                               len(wall_keys), width)
         self.probe = ensemble.new_probe(len(pair_keys), self.n_sensors, width)
-        self.topology = ensemble.Topology(pair_i, pair_j, wall_of, wall_particle, first.radius,
+        self.topology = ensemble.Topology(pair_i, pair_j, wall_of, wall_particle, self.radius,
                                           self.mass, self.inertia, first.wall_point,
-                                          first.wall_normal, self.sensor_slot,
-                                          first.position[:, 0].copy())
+                                          first.wall_normal, self.sensor_slot, self.x0_rank,
+                                          self.half_skin_sq)
 
     def _move_references(self):
         """Half-skin references: every lane's at the start, then only of the running
@@ -191,7 +194,7 @@ class Batch:
             self.reference = (_aligned(self.state.x), _aligned(self.state.y))
             return
         moved = (self.state.x - self.reference[0]) ** 2 + (self.state.y - self.reference[1]) ** 2
-        due = (moved.max(axis=0) > self.schedule.half_skin_sq) & \
+        due = (moved.max(axis=0) > self.half_skin_sq) & \
             (self.lanes.status == ensemble.RUNNING)
         self.rebuilds += due
         self.reference[0][:, due] = self.state.x[:, due]
@@ -202,10 +205,10 @@ class Batch:
         (:meth:`results`), False where stop() said so at a chunk boundary.
 
         The kernel is called in chunks of about :data:`granchan.loop.CHUNK_SECONDS`
-        (:func:`granchan.loop.drive`, as a single run's); where a chunk ends changes no number (the kernels
-        carry everything between calls). At a chunk boundary the batch is consistent:
-        :meth:`saved` holds all it needs to go on. on_chunk(batch) after each chunk
-        (progress, periodic checkpoints).
+        (:func:`granchan.loop.drive`, as a single run's); where a chunk ends changes no
+        number (the kernels carry everything between calls). At a chunk boundary the
+        batch is consistent: :meth:`saved` holds all it needs to go on. on_chunk(batch)
+        after each chunk (progress, periodic checkpoints).
         """
         done = drive(self, self._chunk, stop, on_chunk)
         if done:

@@ -72,6 +72,27 @@ def test_members_of_other_masses_share_a_batch_bit_for_bit(monkeypatch, integrat
         assert_same_run(single, member)
 
 
+@pytest.mark.parametrize("integrator", ["rk4", "verlet"])
+def test_a_disorder_ensemble_shares_a_batch_bit_for_bit(monkeypatch, integrator):
+    """Radii are each lane's own (and each lane's skin, from its radii): members of one
+    disordered chain with other seeds (other radii and gaps), and of another bead size,
+    run in one batch, each its single run bit for bit."""
+    extra = ["solver.duration=3e-3", "striker.velocity=5.0", f"solver.integrator={integrator}"]
+    chain = "configs/disordered-chain.toml"
+    runs = [load_config(chain, overrides=[f"geometry.seed={seed}"] + extra)
+            for seed in (1, 2, 3)]
+    runs.append(load_config(chain, overrides=["geometry.seed=1", "material.radius=0.008"]
+                            + extra))
+    alone = [simulate(c) for c in runs]
+    radii = [r.packing.radius for r in alone]
+    assert not np.array_equal(radii[0], radii[1]) and radii[3].max() < radii[0].min()
+    monkeypatch.setattr("granchan.ensemble.simulate", lambda *a, **k: pytest.fail("alone"))
+    batched = simulate_many(runs)
+    assert all(r.complete for r in alone) and max(r.rebuilds for r in alone) > 0
+    for single, member in zip(alone, batched):
+        assert_same_run(single, member)
+
+
 def test_an_unstable_member_stops_alone():
     # a far too fast striker overlaps beyond the limit; the others finish
     runs = configs([[], ["striker.velocity=400.0"], ["contact.friction=0.2"]])
@@ -109,7 +130,9 @@ def lane_arguments(function, lanes=8, rows=4, thornton=False):
             made.append(np.zeros(rows, np.int64))
         elif name in ("point", "normal"):
             made.append(np.zeros((rows, 2)))
-        elif name in ("radius", "rate_dn", "rate_dt", "rate_dc", "rate_wk", "rate_pl",
+        elif name == "radius":  # (each lane's own)
+            made.append(np.ones((rows, lanes)))
+        elif name in ("rate_dn", "rate_dt", "rate_dc", "rate_wk", "rate_pl",
                       "elastic", "spring", "worst", "overlap"):
             made.append(np.ones(max(rows, lanes)))
         else:

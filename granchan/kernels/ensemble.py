@@ -63,12 +63,13 @@ LawRows = namedtuple("LawRows", ["hertz", "k_coef", "cn_coef", "ct_coef", "mu"])
 Plastic = namedtuple("Plastic", ["history", "yield_overlap", "yield_force", "plastic_slope",
                                  "recovery"])
 HERTZ = Plastic(None, None, None, None, None)
-# What the lanes share: pair_i, pair_j (P,), wall_of, wall_particle (Q,), radius (N,),
-# wall_point, wall_normal (W, 2), sensor_slot (N,), x0 (N,); and each lane's own
-# mass, inertia (N, B)
+# What the lanes share: pair_i, pair_j (P,), wall_of, wall_particle (Q,), wall_point,
+# wall_normal (W, 2), sensor_slot (N,), x0 (N,) (the initial x's ranks: the sensors'
+# front and back, the same for every lane); and each lane's own radius, mass, inertia
+# (N, B) and half_skin_sq (B,) (the lists' rebuild test, its skin from its radii)
 Topology = namedtuple("Topology", ["pair_i", "pair_j", "wall_of", "wall_particle", "radius",
                                    "mass", "inertia", "wall_point", "wall_normal",
-                                   "sensor_slot", "x0"])
+                                   "sensor_slot", "x0", "half_skin_sq"])
 # Per lane, the lane index first (each lane's block is the single run's array):
 # sensor_force (B, Ts, S), energy (B, Ts, N_ENERGY), position, velocity
 # (B, T, N, 2), angle, omega (B, T, N), initial_energy (B,)
@@ -208,8 +209,8 @@ def integrate(step, state, k_stage, acc, stage, pair_rows, wall_rows, pair_plast
         at_end = step >= schedule.step_end
         if at_end and step < schedule.total_steps:
             return dem.DONE, step
-        if not at_end and lanes.moved_sq(lo, hi, state, reference_x, reference_y,
-                                         lane_state.status) > schedule.half_skin_sq:
+        if not at_end and lanes.past_skin(lo, hi, state, reference_x, reference_y,
+                                          lane_state.status, topology.half_skin_sq):
             return dem.REBUILD, step
         for stage_index in range(4):
             # stage 0's derivative goes straight into the RK4 sum acc
@@ -287,8 +288,8 @@ def integrate_verlet(step, state, deriv, carry, scratch, pair_rows, wall_rows, p
                         lane_state) == 0:
             return dem.DONE, step
     while step < schedule.step_end:
-        if lanes.moved_sq(lo, hi, state, reference_x, reference_y,
-                          lane_state.status) > schedule.half_skin_sq:
+        if lanes.past_skin(lo, hi, state, reference_x, reference_y, lane_state.status,
+                           topology.half_skin_sq):
             return dem.REBUILD, step
         lane_verlet.kick_drift(lo, hi, dt, state[0], state[1], state[2], state[3], state[4],
                                state[5], carry[0], carry[1], carry[2], scratch[0], scratch[1],

@@ -97,14 +97,11 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
     for c in range(pair_i.shape[0]):
         i = pair_i[c]
         j = pair_j[c]
-        radius_i = radius[i]
-        radius_j = radius[j]
-        smaller = min(radius_i, radius_j)
-        reach = radius_i + radius_j
         touching = 0  # in any lane (the scalar kernel's test; NaN counts as touching)
         for b in range(first, end):
             dx = x[j, b] - x[i, b]
             dy = y[j, b] - y[i, b]
+            reach = radius[i, b] + radius[j, b]
             touching |= 0 if dx * dx + dy * dy >= reach * reach else 1
         if touching == 0:
             _skip(lo, hi, c, slip, dslip, truncate)
@@ -118,14 +115,15 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
             old = slip[c, b]
             if history is None:  # (pruned by type: Hertz)
                 r = _pair(x[j, b] - x[i, b], y[j, b] - y[i, b], vx[i, b] - vx[j, b],
-                          vy[i, b] - vy[j, b], omega[i, b], omega[j, b], old, 0.0, radius_i,
-                          radius_j, hertz[c, b], k_coef[c, b], cn_coef[c, b], ct_coef[c, b],
+                          vy[i, b] - vy[j, b], omega[i, b], omega[j, b], old, 0.0,
+                          radius[i, b], radius[j, b], hertz[c, b], k_coef[c, b], cn_coef[c, b],
+                          ct_coef[c, b],
                           mu[c, b], math.inf, 0.0, 0.0, 0.0, coulomb_total, exact_arm,
                           truncate, False)
             else:  # Thornton
                 r = _pair(x[j, b] - x[i, b], y[j, b] - y[i, b], vx[i, b] - vx[j, b],
                           vy[i, b] - vy[j, b], omega[i, b], omega[j, b], old, history[c, b],
-                          radius_i, radius_j, hertz[c, b], k_coef[c, b], cn_coef[c, b],
+                          radius[i, b], radius[j, b], hertz[c, b], k_coef[c, b], cn_coef[c, b],
                           ct_coef[c, b], mu[c, b], yield_overlap[c, b], yield_force[c, b],
                           plastic_slope[c, b], recovery[c, b], coulomb_total, exact_arm,
                           truncate, True)
@@ -159,7 +157,7 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
             pair_fx[c, b] = r[2]
         if truncate != 0:
             for b in range(first, end):
-                ratio = overlap[b] / smaller
+                ratio = overlap[b] / min(radius[i, b], radius[j, b])
                 worst[b] = ratio if ratio > worst[b] else worst[b]
 
 
@@ -174,7 +172,6 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
     for q in range(wall_of.shape[0]):
         i = wall_particle[q]
         w = wall_of[q]
-        radius_i = radius[i]
         point_x = point[w, 0]
         point_y = point[w, 1]
         normal_x = normal[w, 0]
@@ -182,7 +179,7 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
         touching = 0
         for b in range(first, end):
             dist = (x[i, b] - point_x) * normal_x + (y[i, b] - point_y) * normal_y
-            touching |= 0 if radius_i - dist <= 0.0 else 1
+            touching |= 0 if radius[i, b] - dist <= 0.0 else 1
         if touching == 0:
             _skip(lo, hi, q, slip, dslip, truncate)
             if history is not None:
@@ -193,12 +190,12 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
             old = slip[q, b]
             if history is None:  # (pruned by type: Hertz)
                 r = _wall(x[i, b], y[i, b], vx[i, b], vy[i, b], omega[i, b], old, 0.0,
-                          radius_i, point_x, point_y, normal_x, normal_y, hertz[q, b],
+                          radius[i, b], point_x, point_y, normal_x, normal_y, hertz[q, b],
                           k_coef[q, b], cn_coef[q, b], ct_coef[q, b], mu[q, b], math.inf, 0.0,
                           0.0, 0.0, coulomb_total, exact_arm, truncate, False)
             else:  # Thornton
                 r = _wall(x[i, b], y[i, b], vx[i, b], vy[i, b], omega[i, b], old,
-                          history[q, b], radius_i, point_x, point_y, normal_x, normal_y,
+                          history[q, b], radius[i, b], point_x, point_y, normal_x, normal_y,
                           hertz[q, b], k_coef[q, b], cn_coef[q, b], ct_coef[q, b], mu[q, b],
                           yield_overlap[q, b], yield_force[q, b], plastic_slope[q, b],
                           recovery[q, b], coulomb_total, exact_arm, truncate, True)
@@ -225,7 +222,7 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
             overlap[b] = r[1]
         if truncate != 0:
             for b in range(first, end):
-                ratio = overlap[b] / radius_i
+                ratio = overlap[b] / radius[i, b]
                 worst[b] = ratio if ratio > worst[b] else worst[b]
 
 

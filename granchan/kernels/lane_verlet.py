@@ -65,17 +65,17 @@ def midpoint_pairs(lo, hi, dt, exact_arm, pair_i, pair_j, radius, x, y, hvx, hvy
     for c in range(pair_i.shape[0]):
         i = pair_i[c]
         j = pair_j[c]
-        radius_i = radius[i]
-        radius_j = radius[j]
-        reach = radius_i + radius_j
         for b in range(first, end):
             rate = 0.0
             if k_coef[c, b] > 0.0:
+                radius_i = radius[i, b]
+                radius_j = radius[j, b]
                 xi = x[i, b] - half * hvx[i, b]
                 yi = y[i, b] - half * hvy[i, b]
                 rate = midpoint.pair_slip_rate(
                     (x[j, b] - half * hvx[j, b]) - xi, (y[j, b] - half * hvy[j, b]) - yi,
-                    reach, hvx[i, b] - hvx[j, b], hvy[i, b] - hvy[j, b], homega[i, b],
+                    radius_i + radius_j, hvx[i, b] - hvx[j, b], hvy[i, b] - hvy[j, b],
+                    homega[i, b],
                     homega[j, b], radius_i, radius_j, exact_arm)
             slip[c, b] += dt * rate
 
@@ -95,7 +95,7 @@ def midpoint_walls(lo, hi, dt, exact_arm, wall_of, wall_particle, radius, point,
                 xi = x[i, b] - half * hvx[i, b]
                 yi = y[i, b] - half * hvy[i, b]
                 dist = (xi - point[w, 0]) * normal[w, 0] + (yi - point[w, 1]) * normal[w, 1]
-                rate = midpoint.wall_slip_rate(dist, radius[i], hvx[i, b], hvy[i, b],
+                rate = midpoint.wall_slip_rate(dist, radius[i, b], hvx[i, b], hvy[i, b],
                                               homega[i, b], normal[w, 0], normal[w, 1],
                                               exact_arm)
             slip[q, b] += dt * rate
@@ -121,7 +121,7 @@ def truncation_pairs(lo, hi, pair_i, pair_j, radius, x, y, vx, vy, slip, before,
             dx = x[j, b] - x[i, b]
             dy = y[j, b] - y[i, b]
             dist = math.sqrt(dx * dx + dy * dy)
-            overlap = radius[i] + radius[j] - dist
+            overlap = radius[i, b] + radius[j, b] - dist
             rate_n = ((vx[i, b] - vx[j, b]) * dx + (vy[i, b] - vy[j, b]) * dy) / dist
             dc, wk = verlet._pre_truncation_rates(old, after, dslip[c, b], overlap, rate_n,
                                                   k_coef[c, b])
@@ -144,7 +144,7 @@ def truncation_walls(lo, hi, wall_of, wall_particle, radius, point, normal, x, y
                 continue
             dist = (x[i, b] - point[w, 0]) * normal[w, 0] + (y[i, b] - point[w, 1]) * normal[w, 1]
             rate_n = -(vx[i, b] * normal[w, 0] + vy[i, b] * normal[w, 1])
-            dc, wk = verlet._pre_truncation_rates(old, after, dslip[q, b], radius[i] - dist,
+            dc, wk = verlet._pre_truncation_rates(old, after, dslip[q, b], radius[i, b] - dist,
                                                   rate_n, k_coef[q, b])
             extra_dc[b] += dc
             extra_wk[b] += wk

@@ -101,19 +101,23 @@ def write_state(b, row, state, outputs):
 
 
 @jit(inline="always")
-def moved_sq(lo, hi, state, reference_x, reference_y, status):
-    """Largest squared displacement of a running lane's particle since the lists were built."""
+def past_skin(lo, hi, state, reference_x, reference_y, status, half_skin_sq):
+    """Whether a running lane's particle has moved more than half that lane's skin
+    (half_skin_sq (B,)) since the lists were built: its largest squared displacement
+    past it, the single run's test (neighbors.max_displacement_sq)."""
     x = state[0]
     y = state[1]
-    worst = 0.0
     for b in range(lo, hi):
         if status[b] != RUNNING:
             continue
+        worst = 0.0
         for p in range(x.shape[0]):
             dx = x[p, b] - reference_x[p, b]
             dy = y[p, b] - reference_y[p, b]
             worst = max(worst, dx * dx + dy * dy)
-    return worst
+        if worst > half_skin_sq[b]:
+            return True
+    return False
 
 
 @jit(inline="always")

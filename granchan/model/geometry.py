@@ -366,3 +366,10 @@ def _assign_materials(config: Config, position, velocity, radius, mass, walls):
                                   f"{-gap:.3g} m; expected a smaller angle or radius")
     return (position, velocity, radius, mass, youngs, poisson, material_index, material_names,
             yield_pressure)
+
+
+def x0_ranks(packing: Packing) -> np.ndarray:
+    """Each particle's initial x as its rank among them (equal x, equal rank; float64):
+    what the sensors compare (front: ahead at the start, dem.evaluate), the same
+    comparisons as of the x themselves, shared by members whose x differ (other radii)."""
+    return np.unique(packing.position[:, 0], return_inverse=True)[1].reshape(-1).astype(float)
