@@ -25,9 +25,13 @@ def _grid(position, cell_size, n_particles):
     dim = position.shape[1]
     low = np.zeros(3)
     extent = np.zeros(3)
-    for a in range(dim):
-        low[a] = position[:, a].min()
-        extent[a] = position[:, a].max() - low[a]
+    for a in range(dim):  # (loops, not .min()/.max(): those compile for a second longer)
+        smallest = largest = position[0, a]
+        for p in range(1, position.shape[0]):
+            smallest = min(smallest, position[p, a])
+            largest = max(largest, position[p, a])
+        low[a] = smallest
+        extent[a] = largest - smallest
     limit = max(4 * n_particles, 64)
     while True:
         nx = int(extent[0] / cell_size) + 1
