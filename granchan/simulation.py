@@ -143,7 +143,7 @@ class _Contacts:
         p = self.packing
         self.pair_i, self.pair_j = pair_i, pair_j
         self.wall_of, self.wall_particle = wall_of, wall_particle
-        # identical particles: one row for every pair (rows c * dem.row_step)
+        # identical particles: one row for every pair (rows c * law.row_step)
         first, second = (pair_i[:1], pair_j[:1]) if self.one_row else (pair_i, pair_j)
         self.pair_coef = pair_coefficients(p.radius, p.mass, p.youngs_modulus, p.poisson_ratio,
                                            first, second, **self.options, **self.pair_options)

@@ -121,8 +121,10 @@ def _simulate_together(configs: list[Config], paths: list[Path], packings=None) 
     try:
         runs = simulate_many(configs, packings=packings, sinks=sinks)
         for k, (config, path, result) in enumerate(zip(configs, paths, runs)):
-            if result.complete:
-                write_run(path, config, result) if sinks is None else sinks[k].finish(result)
+            if result.complete and sinks is None:
+                write_run(path, config, result)
+            elif result.complete:
+                sinks[k].finish(result)
     finally:
         for sink in sinks or ():
             sink.discard()  # (an unstable member's rows, or all on an error)

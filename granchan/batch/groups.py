@@ -231,11 +231,11 @@ def grouped_outcomes(executor: Executor, tasks: Sequence, workers: int = 1,
     # (a batch's members share their duration: the ensemble grouping keys on the steps)
     spans = [sum(duration(task) for task in group) / len(group) for group in groups]
 
-    finished = [0.0]
+    finished = 0.0  # [s] simulated by the batches done
 
     def clock() -> None:
         if simulated is not None:
-            simulated(finished[0] + sum(spans[k] * done for k, done in shares.items()))
+            simulated(finished + sum(spans[k] * done for k, done in shares.items()))
 
     def moved(index: int, members) -> None:
         shares[index] = float(members)
@@ -248,7 +248,7 @@ def grouped_outcomes(executor: Executor, tasks: Sequence, workers: int = 1,
     try:
         for outcome in outcomes:
             shares.pop(outcome.index, None)
-            finished[0] += spans[outcome.index] * len(groups[outcome.index])
+            finished += spans[outcome.index] * len(groups[outcome.index])
             clock()
             group = groups[outcome.index]
             for k, task in enumerate(group):

@@ -117,9 +117,8 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
                 r = _pair(x[j, b] - x[i, b], y[j, b] - y[i, b], vx[i, b] - vx[j, b],
                           vy[i, b] - vy[j, b], omega[i, b], omega[j, b], old, 0.0,
                           radius[i, b], radius[j, b], hertz[c, b], k_coef[c, b], cn_coef[c, b],
-                          ct_coef[c, b],
-                          mu[c, b], math.inf, 0.0, 0.0, 0.0, coulomb_total, exact_arm,
-                          truncate, False)
+                          ct_coef[c, b], mu[c, b], math.inf, 0.0, 0.0, 0.0, coulomb_total,
+                          exact_arm, truncate, False)
             else:  # Thornton
                 r = _pair(x[j, b] - x[i, b], y[j, b] - y[i, b], vx[i, b] - vx[j, b],
                           vy[i, b] - vy[j, b], omega[i, b], omega[j, b], old, history[c, b],

@@ -75,8 +75,7 @@ def midpoint_pairs(lo, hi, dt, exact_arm, pair_i, pair_j, radius, x, y, hvx, hvy
                 rate = midpoint.pair_slip_rate(
                     (x[j, b] - half * hvx[j, b]) - xi, (y[j, b] - half * hvy[j, b]) - yi,
                     radius_i + radius_j, hvx[i, b] - hvx[j, b], hvy[i, b] - hvy[j, b],
-                    homega[i, b],
-                    homega[j, b], radius_i, radius_j, exact_arm)
+                    homega[i, b], homega[j, b], radius_i, radius_j, exact_arm)
             slip[c, b] += dt * rate
 
 
