@@ -6,6 +6,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 GRANCHAN := $(VENV)/bin/granchan
 STAMP := $(VENV)/.installed-stamp
+TEST_STAMP := $(VENV)/.test-stamp
 CONFIG ?= configs/hex121.toml
 
 .DEFAULT_GOAL := help
@@ -22,13 +23,20 @@ help:  ## list the targets
 	       else { line = (line == "" ? word[i] : line " " word[i]) } } \
 	     printf "  %-18s %s\n", name, line}'
 
+# Two stamps: granchan itself (what `make run`, the figures and the benchmarks need),
+# and the test and Dask extras on top (`make test`; pip's install of those extras
+# takes as long again, about 20 s here, so a first `make run` does without them).
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,dask]'
+	$(PY) -m pip install --quiet -e .
 	@touch $(STAMP)
 
-install: $(STAMP)  ## create .venv and install granchan with its test dependencies
+$(TEST_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,dask]'
+	@touch $(TEST_STAMP)
+
+install: $(TEST_STAMP)  ## create .venv and install granchan with its test dependencies
 
 run: $(STAMP)  ## simulate the default config (CONFIG=configs/hex121.toml)
 	$(GRANCHAN) run $(CONFIG)
@@ -38,13 +46,13 @@ run: $(STAMP)  ## simulate the default config (CONFIG=configs/hex121.toml)
 TEST_JOBS ?= 2
 # the figures' own 11 runs: in one process (it runs beside the report's JOBS workers)
 FIGURE_RUN_JOBS ?= 1
-test: $(STAMP)  ## the whole test suite, slow validations included (what CI runs)
+test: $(TEST_STAMP)  ## the whole test suite, slow validations included (what CI runs)
 	$(PY) -m pytest -q -n $(TEST_JOBS) --durations=15
 
-test-fast: $(STAMP)  ## the test suite without the slow validations
+test-fast: $(TEST_STAMP)  ## the test suite without the slow validations
 	$(PY) -m pytest -m "not slow" -q
 
-test-slow: $(STAMP)  ## only the slow validations (the paper's full set-ups)
+test-slow: $(TEST_STAMP)  ## only the slow validations (the paper's full set-ups)
 	$(PY) -m pytest -m slow -q
 
 # The documentation site: the `docs` extra (mkdocs, mkdocs-material, mkdocstrings)
