@@ -186,25 +186,17 @@ def law_options(config: Config) -> dem.LawOptions:
 
 
 def time_loop(integrator: str, dimension: int):
-    """The kernel of ``integrator`` ("rk4" or "verlet") in ``dimension`` (2 or 3); the 3D
-    kernels are imported (and so compiled) only when a 3D run asks for them."""
-    if dimension == 3:
-        from granchan.kernels import rk4_3, verlet3
-
-        return verlet3.integrate3 if integrator == "verlet" else rk4_3.integrate3
-    return verlet.integrate if integrator == "verlet" else rk4.integrate
+    """The kernel of ``integrator`` ("rk4" or "verlet") in ``dimension`` (2 or 3): one loop
+    each, built per dimension (kernels/rk4.py), so a 2D run compiles no 3D code."""
+    if integrator == "verlet":
+        return verlet.integrate if dimension == 2 else verlet.integrate3
+    return rk4.integrate if dimension == 2 else rk4.integrate3
 
 
 def carry_size(integrator: str, dimension: int, n: int) -> int:
     """Length of the vector a time loop carries between chunks (Verlet's accelerations and
     ledger rates; RK4 carries none)."""
-    if integrator != "verlet":
-        return 0
-    if dimension == 3:
-        from granchan.kernels import verlet3
-
-        return verlet3.carry_size3(n)
-    return verlet.carry_size(n)
+    return verlet.carry_size(n, dimension) if integrator == "verlet" else 0
 
 
 class _Stepper:

@@ -97,6 +97,24 @@ def test_verlet_does_not_depend_on_chunks_or_rebuilds(monkeypatch):
     assert np.array_equal(whole.sensor_force, chunked.sensor_force)
 
 
+def test_verlet_fused_steps_change_no_number():
+    """2D velocity Verlet fuses a step's correction with the next step's kick and drift
+    where no sample, output or rebuild reads the corrected state (verlet.correct_kick, with
+    the truncation rates taken at the corrected velocities before they are written):
+    sampling every 7 steps gives, at those steps, the bits of sampling every step (where
+    nothing is fused), through Coulomb truncations and list rebuilds."""
+    runs = {every: run_text(WIDE, VERLET + [f"solver.sensor_every={every}",
+                                            "solver.output_every=350"]) for every in (1, 7)}
+    every_step, sparse = runs[1], runs[7]
+    assert sparse.complete and sparse.rebuilds > 0
+    assert sparse.energy["friction_loss"][-1] > 0.0  # (Coulomb truncations on the way)
+    assert np.array_equal(every_step.sensor_force[::7], sparse.sensor_force)
+    for term in every_step.energy:
+        assert np.array_equal(every_step.energy[term][::7], sparse.energy[term]), term
+    for name in ("position", "velocity", "angle", "omega"):
+        assert np.array_equal(getattr(every_step, name), getattr(sparse, name)), name
+
+
 def _perturbed_state(text):
     cfg = load_config(text=text)
     pk = build_packing(cfg)

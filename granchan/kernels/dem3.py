@@ -1,4 +1,4 @@
-"""3D: the state layout and the force evaluation (RK4: rk4_3.py; Verlet: verlet3.py).
+"""3D: the state layout and the force evaluation (rk4.integrate3; verlet.integrate3).
 
 ``geometry.dimension = 3``. The state is the 2D one (:mod:`granchan.kernels.dem`)
 with its blocks made 3-vectors, and the angle made a unit quaternion:

@@ -42,7 +42,7 @@ from collections import namedtuple
 
 import numpy as np
 from granchan.kernels import (_jit, dem, lane_law, lane_verlet, lanes, law, midpoint, neighbors,
-                              plastic, verlet)
+                              plastic)
 from granchan.kernels._jit import jit
 
 RUNNING = lanes.RUNNING  # a lane's status while it runs
@@ -332,4 +332,4 @@ def integrate_verlet(step, state, deriv, carry, scratch, pair_rows, wall_rows, p
 
 # these kernels compile in dem's, lanes' and law's: their cache must follow those files
 _jit.stamp_with_sources(globals(), dem, lane_law, lane_verlet, lanes, law, midpoint, neighbors,
-                        plastic, verlet, _jit, sys.modules[__name__])
+                        plastic, _jit, sys.modules[__name__])

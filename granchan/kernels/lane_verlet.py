@@ -15,7 +15,7 @@ does: a contact without K, or not touching at mid-step, gets a zero rate).
 import math
 import sys
 
-from granchan.kernels import _jit, dem, lanes, law, midpoint, neighbors, plastic, verlet
+from granchan.kernels import _jit, dem, lanes, law, midpoint, neighbors, plastic
 from granchan.kernels._jit import jit_noalias
 
 
@@ -122,7 +122,7 @@ def truncation_pairs(lo, hi, pair_i, pair_j, radius, x, y, vx, vy, slip, before,
             dist = math.sqrt(dx * dx + dy * dy)
             overlap = radius[i, b] + radius[j, b] - dist
             rate_n = ((vx[i, b] - vx[j, b]) * dx + (vy[i, b] - vy[j, b]) * dy) / dist
-            dc, wk = verlet._pre_truncation_rates(old, after, dslip[c, b], overlap, rate_n,
+            dc, wk = law.pre_truncation_rates(old, after, dslip[c, b], overlap, rate_n,
                                                   k_coef[c, b])
             extra_dc[b] += dc
             extra_wk[b] += wk
@@ -143,7 +143,7 @@ def truncation_walls(lo, hi, wall_of, wall_particle, radius, point, normal, x, y
                 continue
             dist = (x[i, b] - point[w, 0]) * normal[w, 0] + (y[i, b] - point[w, 1]) * normal[w, 1]
             rate_n = -(vx[i, b] * normal[w, 0] + vy[i, b] * normal[w, 1])
-            dc, wk = verlet._pre_truncation_rates(old, after, dslip[q, b], radius[i, b] - dist,
+            dc, wk = law.pre_truncation_rates(old, after, dslip[q, b], radius[i, b] - dist,
                                                   rate_n, k_coef[q, b])
             extra_dc[b] += dc
             extra_wk[b] += wk
@@ -192,6 +192,6 @@ def close_ledger(lo, hi, half, ledger, dledger, rates, extra_dc, extra_wk):
             rates[k, b] = dledger[k, b]
 
 
-# these kernels compile in verlet's, dem's and law's helpers: their cache must follow those
-_jit.stamp_with_sources(globals(), dem, lanes, law, midpoint, neighbors, plastic, verlet, _jit,
+# these kernels compile in dem's and law's helpers: their cache must follow those files
+_jit.stamp_with_sources(globals(), dem, lanes, law, midpoint, neighbors, plastic, _jit,
                         sys.modules[__name__])

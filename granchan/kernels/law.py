@@ -230,6 +230,25 @@ def wall_law(x, y, vx, vy, omega, slip, history, radius, point_x, point_y, norma
             r_pl if touch else 0.0)
 
 
+@jit(inline="always")
+def pre_truncation_rates(slip_before, slip_after, slip_rate, overlap, rate_n, k_coef):
+    """D_c' and W_K' of one contact at its untruncated slip minus those at its truncated one
+    (velocity Verlet's ledger: granchan.kernels.verlet.truncation_rates).
+
+    The evaluation truncates d_t first and then takes the rates at the limit
+    (where a sliding contact's D_c' is 0); the trapezoid over the step ending
+    there needs them at the slip the step reached, d_t', as RK4's stages see
+    them: D_c' = (f_applied - K d_t') v_t with f_applied = K d_t (the limit),
+    W_K' = 1/4 K_coef d_n^-0.5 d_n' d_t'^2.
+    """
+    root = math.sqrt(overlap)
+    stiffness = k_coef * root
+    extra_dc = stiffness * (slip_after - slip_before) * slip_rate
+    extra_wk = 0.25 * k_coef / root * rate_n * (slip_before * slip_before
+                                                - slip_after * slip_after)
+    return extra_dc, extra_wk
+
+
 @jit(forceinline=True)
 def row_step(pair_coef):
     """Pair c's coefficient row is c * row_step: 1, or 0 where one row serves every pair

@@ -1,7 +1,10 @@
 """Velocity Verlet: one force evaluation per step (as LAMMPS), beside the paper's RK4.
 
 The state vector and the force evaluation are those of
-:mod:`granchan.kernels.dem` (``dem.evaluate``), as in the RK4 loop.
+:mod:`granchan.kernels.dem` (``dem.evaluate``), as in the RK4 loop. One loop serves
+2D and 3D states (:data:`integrate`, :data:`integrate3`: built as
+rk4._time_loop builds RK4's; the 3D steps, with 3-vectors and orientation
+quaternions, are :mod:`granchan.kernels.verlet3`'s).
 One step from t_n to t_n+1 = t_n + dt, given the accelerations a_n, alpha_n
 and ledger rates r_n of the evaluation at t_n:
 
@@ -36,14 +39,15 @@ import math
 import sys
 
 import numpy as np
-from granchan.kernels import _jit, dem, law, midpoint, neighbors, plastic
+from granchan.kernels import (_jit, dem, dem3, law, law3, midpoint, neighbors, plastic,
+                              record3, verlet3)
 from granchan.kernels._jit import jit
 
 
-@jit
-def carry_size(n):
-    """Length of the carry vector: a (2N) | alpha (N) | ledger rates (dem.N_LEDGER)."""
-    return 3 * n + dem.N_LEDGER
+def carry_size(n, dimension=2):
+    """Length of the carry vector: a (2N) | alpha (N) | ledger rates (dem.N_LEDGER) in 2D,
+    a (3N) | alpha (3N) | ledger rates in 3D."""
+    return (3 if dimension == 2 else 6) * n + dem.N_LEDGER
 
 
 # --------------------------------------------------------------------------
@@ -83,35 +87,46 @@ def correct(state, deriv, carry, half_velocity, n, dt, at):
         carry[2 * n + p] = alpha
 
 
-@jit(inline="always")
-def _pre_truncation_rates(slip_before, slip_after, slip_rate, overlap, rate_n, k_coef):
-    """D_c' and W_K' of one contact at its untruncated slip minus those at its truncated one.
-
-    The evaluation truncates d_t first and then takes the rates at the limit
-    (where a sliding contact's D_c' is 0); the trapezoid over the step ending
-    there needs them at the slip the step reached, d_t', as RK4's stages see
-    them: D_c' = (f_applied - K d_t') v_t with f_applied = K d_t (the limit),
-    W_K' = 1/4 K_coef d_n^-0.5 d_n' d_t'^2.
-    """
-    root = math.sqrt(overlap)
-    stiffness = k_coef * root
-    extra_dc = stiffness * (slip_after - slip_before) * slip_rate
-    extra_wk = 0.25 * k_coef / root * rate_n * (slip_before * slip_before
-                                                - slip_after * slip_after)
-    return extra_dc, extra_wk
+@jit
+def correct_kick(state, deriv, carry, half_velocity, n, dt, at):
+    """Step 4 of this step and step 1 of the next in one pass (:func:`correct` then
+    :func:`kick_drift`, the same operations in the same order: the same numbers), for a
+    step whose corrected velocities nothing reads (not sampled, not saved, no rebuild
+    next)."""
+    half = 0.5 * dt
+    for p in range(n):
+        for a in range(2):
+            k = 2 * p + a
+            acceleration = deriv[at.velocity + k]
+            corrected = half_velocity[k] + half * acceleration
+            carry[k] = acceleration
+            v_half = corrected + half * acceleration
+            half_velocity[k] = v_half
+            state[at.position + k] += dt * v_half
+            state[at.velocity + k] = v_half + half * acceleration
+        alpha = deriv[at.omega + p]
+        spun = half_velocity[2 * n + p] + half * alpha
+        carry[2 * n + p] = alpha
+        w_half = spun + half * alpha
+        half_velocity[2 * n + p] = w_half
+        state[at.angle + p] += dt * w_half
+        state[at.omega + p] = w_half + half * alpha
 
 
 @jit
-def truncation_rates(state, deriv, slip_before, at, contacts, bodies):
+def truncation_rates(state, deriv, half_velocity, dt, slip_before, at, contacts, bodies):
     """(D_c', W_K') summed at untruncated minus truncated slips [W].
 
     slip_before: (P + Q,) the slips before the evaluation truncated them; only
     contacts whose slip the truncation changed to a non-zero limit count (an
-    opened contact, reset to 0, has no spring and no rates).
+    opened contact, reset to 0, has no spring and no rates). d_n' at the corrected
+    velocities v_h + dt/2 a (computed here, as :func:`correct` computes them: the same
+    numbers, before the correction has been written).
     """
     pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef = contacts
     radius, _, _, wall_point, wall_normal = bodies
     pos, vel = at.position, at.velocity
+    half = 0.5 * dt
     n_pairs = pair_i.shape[0]
     step = law.row_step(pair_coef)
     extra_dc = 0.0
@@ -127,9 +142,11 @@ def truncation_rates(state, deriv, slip_before, at, contacts, bodies):
         dy = state[pos + 2 * j + 1] - state[pos + 2 * i + 1]
         dist = math.sqrt(dx * dx + dy * dy)
         overlap = radius[i] + radius[j] - dist
-        rate_n = ((state[vel + 2 * i] - state[vel + 2 * j]) * dx
-                  + (state[vel + 2 * i + 1] - state[vel + 2 * j + 1]) * dy) / dist
-        dc, wk = _pre_truncation_rates(before, after, deriv[at.pair_slip + c], overlap,
+        rate_n = ((_corrected(half_velocity, deriv, vel, 2 * i, half)
+                   - _corrected(half_velocity, deriv, vel, 2 * j, half)) * dx
+                  + (_corrected(half_velocity, deriv, vel, 2 * i + 1, half)
+                     - _corrected(half_velocity, deriv, vel, 2 * j + 1, half)) * dy) / dist
+        dc, wk = law.pre_truncation_rates(before, after, deriv[at.pair_slip + c], overlap,
                                        rate_n, pair_coef[c * step, 1])
         extra_dc += dc
         extra_wk += wk
@@ -142,13 +159,19 @@ def truncation_rates(state, deriv, slip_before, at, contacts, bodies):
         w = wall_of[q]
         dist = (state[pos + 2 * i] - wall_point[w, 0]) * wall_normal[w, 0] \
             + (state[pos + 2 * i + 1] - wall_point[w, 1]) * wall_normal[w, 1]
-        rate_n = -(state[vel + 2 * i] * wall_normal[w, 0]
-                   + state[vel + 2 * i + 1] * wall_normal[w, 1])
-        dc, wk = _pre_truncation_rates(before, after, deriv[at.wall_slip + q],
+        rate_n = -(_corrected(half_velocity, deriv, vel, 2 * i, half) * wall_normal[w, 0]
+                   + _corrected(half_velocity, deriv, vel, 2 * i + 1, half) * wall_normal[w, 1])
+        dc, wk = law.pre_truncation_rates(before, after, deriv[at.wall_slip + q],
                                        radius[i] - dist, rate_n, wall_coef[q, 1])
         extra_dc += dc
         extra_wk += wk
     return extra_dc, extra_wk
+
+
+@jit(inline="always")
+def _corrected(half_velocity, deriv, vel, k, half):
+    """Velocity component k after step 4: v_h + dt/2 a (:func:`correct`'s value)."""
+    return half_velocity[k] + half * deriv[vel + k]
 
 
 # --------------------------------------------------------------------------
@@ -178,66 +201,128 @@ def _keep_rates(carry, deriv, n, at):
         carry[3 * n + k] = deriv[at.ledger + k]
 
 
-@jit
-def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, reference,
-              outputs):
-    """Advance ``state`` by velocity Verlet from ``step`` towards schedule.step_end.
+def _time_loop(space):
+    """The velocity-Verlet loop of a ``space``-dimensional state (2 or 3), a dispatcher of
+    its own (as rk4._time_loop: ``space`` is a closure constant, so each dimension compiles
+    only its own branches)."""
 
-    Arguments and outputs as :func:`granchan.kernels.rk4.integrate`, plus
-    carry (3N + 5,): the last evaluation's accelerations and ledger rates
-    (filled at step 0, kept between calls).
+    def integrate(state, carry, step, contacts, bodies, options, sensing, schedule, reference,
+                  outputs):
+        """Advance ``state`` by velocity Verlet from ``step`` towards schedule.step_end.
 
-    Order: at step 0, one evaluation at the initial state (truncating, and
-    sampling/outputting step 0). Then per step: (1) if a particle moved more
-    than half the skin since the lists were built, return REBUILD; (2) kick,
-    drift and velocity prediction; (3) first half of the ledger trapezoid;
-    (4) evaluation, each contact's mid-step slip update just before its law
-    (truncating; sampling on sample steps); (5) velocity correction and second
-    ledger half; (6) samples, stability checks and outputs of the new step.
-    Returns (status, step reached, largest overlap / R over the samples).
-    """
-    n, at, probe, position = dem.loop_start(state, contacts, bodies, outputs)
-    n_contacts = contacts.pair_i.shape[0] + contacts.wall_of.shape[0]
-    deriv = np.zeros(at.total)
-    half_velocity = np.zeros(3 * n)
-    slip_before = np.zeros(n_contacts)
-    deepest = 0.0
-    dt = schedule.dt
-    half = 0.5 * dt
-    if step == 0:
-        dem.evaluate(state, deriv, contacts, bodies, options, True, True, sensing, probe,
-                     0.0, half_velocity, slip_before)
-        _keep_rates(carry, deriv, n, at)
-        deepest = probe.worst[0]
-        status = _record(state, 0, at, bodies, schedule, probe, outputs)
-        if status != dem.DONE:
-            return status, 0, deepest
-    while step < schedule.step_end:
-        if neighbors.max_displacement_sq(position, reference) > schedule.half_skin_sq:
-            return dem.REBUILD, step, deepest
-        kick_drift(state, carry, half_velocity, n, dt, at)
-        for k in range(dem.N_LEDGER):
-            state[at.ledger + k] += half * carry[3 * n + k]
-        sample = (step + 1) % schedule.sensor_every == 0
-        # (the mid-step slip update of each contact, then its law: one pass)
-        dem.evaluate(state, deriv, contacts, bodies, options, True, sample, sensing, probe,
-                     dt, half_velocity, slip_before)
-        correct(state, deriv, carry, half_velocity, n, dt, at)
-        extra_dc, extra_wk = truncation_rates(state, deriv, slip_before, at, contacts, bodies)
-        state[at.ledger + 2] += half * extra_dc
-        state[at.ledger + 3] += half * extra_wk
-        for k in range(dem.N_LEDGER):
-            state[at.ledger + k] += half * deriv[at.ledger + k]
-            carry[3 * n + k] = deriv[at.ledger + k]
-        step += 1
-        if sample:
-            deepest = max(deepest, probe.worst[0])
-        status = _record(state, step, at, bodies, schedule, probe, outputs)
-        if status != dem.DONE:
-            return status, step, deepest
-    return dem.DONE, step, deepest
+        Arguments and outputs as :func:`granchan.kernels.rk4.integrate`, plus carry
+        (:func:`carry_size`): the last evaluation's accelerations and ledger rates (filled
+        at step 0, kept between calls).
+
+        Order: at step 0, one evaluation at the initial state (truncating, and
+        sampling/outputting step 0). Then per step: (1) if a particle moved more
+        than half the skin since the lists were built, return REBUILD; (2) kick,
+        drift and velocity prediction; (3) first half of the ledger trapezoid;
+        (4) evaluation, each contact's mid-step slip update just before its law
+        (truncating; sampling on sample steps); (5) second ledger half, with the
+        truncated contacts' rates at the corrected velocities; velocity correction
+        (fused with the next step's (1)-(2) where nothing reads the corrected state:
+        not a sample or output step, not the chunk's end, no rebuild); (6) samples,
+        stability checks and outputs of the new step.
+        Returns (status, step reached, largest overlap / R over the samples).
+        """
+        n_contacts = contacts.pair_i.shape[0] + contacts.wall_of.shape[0]
+        if space == 2:
+            n, at, probe, position = dem.loop_start(state, contacts, bodies, outputs)
+            half_velocity = np.zeros(3 * n)
+            slip_before = np.zeros(n_contacts)
+            changed = np.zeros(1, np.int64)  # (3D's list of the truncated contacts)
+        else:
+            n, at, probe, position = dem3.loop_start3(state, contacts, bodies, outputs)
+            half_velocity = np.zeros(6 * n)
+            slip_before = np.zeros(3 * n_contacts)
+            changed = np.zeros(n_contacts + 1, np.int64)
+            midstep = dem3.Midstep(True, schedule.dt, half_velocity, changed, slip_before)
+        deriv = np.zeros(at.total)
+        rates = carry.shape[0] - dem.N_LEDGER  # (the carried ledger rates' offset)
+        deepest = 0.0
+        dt = schedule.dt
+        half = 0.5 * dt
+        yes = np.bool_(True)  # (a run-time bool: one signature of the evaluation, rk4's)
+        if step == 0:
+            if space == 2:
+                dem.evaluate(state, deriv, contacts, bodies, options, yes, yes, sensing,
+                             probe, 0.0, half_velocity, slip_before)
+                _keep_rates(carry, deriv, n, at)
+                status = _record(state, step, at, bodies, schedule, probe, outputs)
+            else:
+                dem3.evaluate3(state, deriv, contacts, bodies, options, yes, yes, sensing,
+                               probe, dem3.no_midstep())
+                verlet3.keep_rates3(carry, deriv, n, at)
+                status = verlet3.record3_step(state, step, at, bodies, schedule, probe, outputs)
+            deepest = probe.worst[0]
+            if status != dem.DONE:
+                return status, 0, deepest
+        kicked = False  # steps (1)-(2) already done by the last step's fused correction
+        while step < schedule.step_end:
+            if not kicked:
+                if neighbors.max_displacement_sq(position, reference) > schedule.half_skin_sq:
+                    return dem.REBUILD, step, deepest
+                if space == 2:
+                    kick_drift(state, carry, half_velocity, n, dt, at)
+                else:
+                    verlet3.kick_drift3(state, carry, half_velocity, n, dt, at)
+            for k in range(dem.N_LEDGER):
+                state[at.ledger + k] += half * carry[rates + k]
+            changed[0] = 0
+            sample = (step + 1) % schedule.sensor_every == 0
+            # (the mid-step slip update of each contact, then its law: one pass)
+            if space == 2:
+                dem.evaluate(state, deriv, contacts, bodies, options, yes, sample, sensing,
+                             probe, dt, half_velocity, slip_before)
+                extra_dc, extra_wk = truncation_rates(state, deriv, half_velocity, dt,
+                                                      slip_before, at, contacts, bodies)
+            else:
+                dem3.evaluate3(state, deriv, contacts, bodies, options, yes, sample, sensing,
+                               probe, midstep)
+                extra_dc, extra_wk = verlet3.truncation_rates3(
+                    state, deriv, half_velocity, dt, changed, slip_before, at, contacts, bodies)
+            state[at.ledger + 2] += half * extra_dc
+            state[at.ledger + 3] += half * extra_wk
+            for k in range(dem.N_LEDGER):
+                state[at.ledger + k] += half * deriv[at.ledger + k]
+                carry[rates + k] = deriv[at.ledger + k]
+            step += 1
+            kicked = (step < schedule.step_end and step % schedule.sensor_every != 0
+                      and step % schedule.output_every != 0
+                      and not neighbors.max_displacement_sq(position, reference)
+                      > schedule.half_skin_sq)
+            if space == 2:
+                if kicked:
+                    correct_kick(state, deriv, carry, half_velocity, n, dt, at)
+                    continue
+                correct(state, deriv, carry, half_velocity, n, dt, at)
+            else:
+                if kicked:
+                    verlet3.correct_kick3(state, deriv, carry, half_velocity, n, dt, at,
+                                          bodies.mass, bodies.inertia)
+                    continue
+                verlet3.correct3(state, deriv, carry, half_velocity, n, dt, at, bodies.mass,
+                                 bodies.inertia)
+            if sample:
+                deepest = max(deepest, probe.worst[0])
+            if space == 2:
+                status = _record(state, step, at, bodies, schedule, probe, outputs)
+            else:
+                status = verlet3.record3_step(state, step, at, bodies, schedule, probe,
+                                              outputs)
+            if status != dem.DONE:
+                return status, step, deepest
+        return dem.DONE, step, deepest
+
+    integrate.__qualname__ = "integrate" if space == 2 else "integrate3"  # (its cache's name)
+    return jit(integrate)
 
 
-# these kernels compile in dem's and law's: their caches must follow those files
-_jit.stamp_with_sources(globals(), neighbors, dem, law, midpoint, plastic, _jit,
-                        sys.modules[__name__])
+integrate = _time_loop(2)
+integrate3 = _time_loop(3)
+
+
+# these kernels compile in dem's, dem3's and the laws': their caches must follow those files
+_jit.stamp_with_sources(globals(), neighbors, dem, dem3, record3, verlet3, law, law3, midpoint,
+                        plastic, _jit, sys.modules[__name__])

@@ -1,6 +1,5 @@
-"""Velocity Verlet in 3D: the 2D scheme (:mod:`granchan.kernels.verlet`) on the 3D state.
-
-The steps are the 2D loop's, with 3-vectors:
+"""Velocity Verlet's steps in 3D: the 2D scheme (:mod:`granchan.kernels.verlet`, whose
+one loop runs them for a 3D state) with 3-vectors:
 
 1. kick and drift: v_h = v_n + dt/2 a_n, w_h = w_n + dt/2 alpha_n,
    s_n+1 = s_n + dt v_h; the orientation turns by the rotation of angle
@@ -23,16 +22,8 @@ The steps are the 2D loop's, with 3-vectors:
 import math
 import sys
 
-import numpy as np
-
-from granchan.kernels import _jit, dem, dem3, law, law3, midpoint, neighbors, plastic, record3
+from granchan.kernels import _jit, dem, dem3, law, law3, midpoint, plastic, record3
 from granchan.kernels._jit import jit
-
-
-@jit
-def carry_size3(n):
-    """Length of the carry vector: a (3N) | alpha (3N) | ledger rates (dem.N_LEDGER)."""
-    return 6 * n + dem.N_LEDGER
 
 
 @jit
@@ -181,7 +172,7 @@ def truncation_rates3(state, deriv, half_velocity, dt, changed, before, at, cont
 
 
 @jit
-def _record3(state, step, at, bodies, schedule, probe, outputs):
+def record3_step(state, step, at, bodies, schedule, probe, outputs):
     """Samples and outputs of step ``step`` after its evaluation (KE and KE_rot from the
     corrected velocities, PE and E_s from the evaluation)."""
     energy = probe.energy
@@ -192,7 +183,7 @@ def _record3(state, step, at, bodies, schedule, probe, outputs):
 
 
 @jit
-def _keep_rates3(carry, deriv, n, at):
+def keep_rates3(carry, deriv, n, at):
     """carry <- the evaluation's accelerations, angular accelerations and ledger rates."""
     for k in range(3 * n):
         carry[k] = deriv[at.velocity + k]
@@ -201,68 +192,6 @@ def _keep_rates3(carry, deriv, n, at):
         carry[6 * n + k] = deriv[at.ledger + k]
 
 
-@jit
-def integrate3(state, carry, step, contacts, bodies, options, sensing, schedule, reference,
-               outputs):
-    """Advance the 3D ``state`` by velocity Verlet (as :func:`verlet.integrate` in 2D)."""
-    n, at, probe, position = dem3.loop_start3(state, contacts, bodies, outputs)
-    n_contacts = contacts.pair_i.shape[0] + contacts.wall_of.shape[0]
-    deriv = np.zeros(at.total)
-    half_velocity = np.zeros(6 * n)
-    changed = np.zeros(n_contacts + 1, np.int64)
-    before = np.zeros(3 * n_contacts)
-    midstep = dem3.Midstep(True, schedule.dt, half_velocity, changed, before)
-    deepest = 0.0
-    dt = schedule.dt
-    half = 0.5 * dt
-    if step == 0:
-        dem3.evaluate3(state, deriv, contacts, bodies, options, True, True, sensing, probe,
-                       dem3.no_midstep())
-        _keep_rates3(carry, deriv, n, at)
-        deepest = probe.worst[0]
-        status = _record3(state, 0, at, bodies, schedule, probe, outputs)
-        if status != dem.DONE:
-            return status, 0, deepest
-    kicked = False  # step 1 already done by the last step's correct_kick3
-    while step < schedule.step_end:
-        if not kicked:
-            if neighbors.max_displacement_sq(position, reference) > schedule.half_skin_sq:
-                return dem.REBUILD, step, deepest
-            kick_drift3(state, carry, half_velocity, n, dt, at)
-        for k in range(dem.N_LEDGER):
-            state[at.ledger + k] += half * carry[6 * n + k]
-        changed[0] = 0
-        sample = (step + 1) % schedule.sensor_every == 0
-        # steps 2 and 3: the mid-step slip update, fused into the evaluation
-        dem3.evaluate3(state, deriv, contacts, bodies, options, True, sample, sensing, probe,
-                       midstep)
-        extra_dc, extra_wk = truncation_rates3(state, deriv, half_velocity, dt, changed,
-                                               before, at, contacts, bodies)
-        state[at.ledger + 2] += half * extra_dc
-        state[at.ledger + 3] += half * extra_wk
-        for k in range(dem.N_LEDGER):
-            state[at.ledger + k] += half * deriv[at.ledger + k]
-            carry[6 * n + k] = deriv[at.ledger + k]
-        step += 1
-        # the next step's kick fused with this correction where nothing reads the
-        # corrected state: not a sample or output step, not the chunk's end, no rebuild
-        kicked = (step < schedule.step_end and step % schedule.sensor_every != 0
-                  and step % schedule.output_every != 0
-                  and not neighbors.max_displacement_sq(position, reference)
-                  > schedule.half_skin_sq)
-        if kicked:
-            correct_kick3(state, deriv, carry, half_velocity, n, dt, at, bodies.mass,
-                          bodies.inertia)
-            continue
-        correct3(state, deriv, carry, half_velocity, n, dt, at, bodies.mass, bodies.inertia)
-        if sample:
-            deepest = max(deepest, probe.worst[0])
-        status = _record3(state, step, at, bodies, schedule, probe, outputs)
-        if status != dem.DONE:
-            return status, step, deepest
-    return dem.DONE, step, deepest
-
-
 # these kernels compile in dem3's and the law's: their caches must follow those files
-_jit.stamp_with_sources(globals(), neighbors, dem3, record3, law3, dem, law, plastic, midpoint,
-                        _jit, sys.modules[__name__])
+_jit.stamp_with_sources(globals(), dem3, record3, law3, dem, law, plastic, midpoint, _jit,
+                        sys.modules[__name__])
