@@ -101,6 +101,13 @@ def zeros(shape, dtype=np.float64):
 _colours = itertools.count()
 
 
+def aligned(array):
+    """A copy of ``array`` in :func:`zeros` memory."""
+    copy = zeros(array.shape)
+    copy[...] = array
+    return copy
+
+
 def chunk_bounds(width, chunks):
     """Bounds of ``chunks`` near-equal parts of ``width`` lanes, at multiples of LINE_LANES
     where every part keeps at least one line (whole vectors: no remainder loops)."""
