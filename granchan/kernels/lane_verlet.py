@@ -26,18 +26,12 @@ def kick_drift(lo, hi, dt, x, y, vx, vy, angle, omega, ax, ay, alpha, hvx, hvy, 
     first, end = lanes.unsigned(lo, hi)
     for p in range(x.shape[0]):
         for b in range(first, end):
-            v_half = vx[p, b] + half * ax[p, b]
-            hvx[p, b] = v_half
-            x[p, b] += dt * v_half
-            vx[p, b] = v_half + half * ax[p, b]
-            v_half = vy[p, b] + half * ay[p, b]
-            hvy[p, b] = v_half
-            y[p, b] += dt * v_half
-            vy[p, b] = v_half + half * ay[p, b]
-            w_half = omega[p, b] + half * alpha[p, b]
-            homega[p, b] = w_half
-            angle[p, b] += dt * w_half
-            omega[p, b] = w_half + half * alpha[p, b]
+            hvx[p, b], drift, vx[p, b] = midpoint.kick(vx[p, b], ax[p, b], half, dt)
+            x[p, b] += drift
+            hvy[p, b], drift, vy[p, b] = midpoint.kick(vy[p, b], ay[p, b], half, dt)
+            y[p, b] += drift
+            homega[p, b], turn, omega[p, b] = midpoint.kick(omega[p, b], alpha[p, b], half, dt)
+            angle[p, b] += turn
 
 
 @jit_noalias

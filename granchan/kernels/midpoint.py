@@ -1,4 +1,4 @@
-"""Velocity Verlet's mid-step slip update, d_t += dt v_t(t_n+1/2), per contact.
+"""Velocity Verlet's mid-step slip update, d_t += dt v_t(t_n+1/2), per contact, and its kick.
 
 The force evaluation (:func:`granchan.kernels.dem.evaluate` with ``midpoint``)
 applies it to each contact just before the contact's law, in the same loop
@@ -18,6 +18,16 @@ import sys
 
 from granchan.kernels import _jit
 from granchan.kernels._jit import jit
+
+
+@jit(forceinline=True)
+def kick(velocity, acceleration, half, dt):
+    """Velocity Verlet's step 1 for one velocity (or spin) component, ``half`` = dt/2:
+    (v_h = v + dt/2 a, the drift dt v_h, the predicted v_n+1 = v_h + dt/2 a); the 2D
+    and 3D loops' kick and drift and their fused corrections (verlet.py, verlet3.py,
+    lane_verlet.py) all take it from here."""
+    v_half = velocity + half * acceleration
+    return v_half, dt * v_half, v_half + half * acceleration
 
 
 @jit(inline="always")

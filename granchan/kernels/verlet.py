@@ -60,16 +60,13 @@ def kick_drift(state, carry, half_velocity, n, dt, at):
     for p in range(n):
         for a in range(2):
             k = 2 * p + a
-            acceleration = carry[k]
-            v_half = state[at.velocity + k] + half * acceleration
-            half_velocity[k] = v_half
-            state[at.position + k] += dt * v_half
-            state[at.velocity + k] = v_half + half * acceleration  # predicted v_n+1
-        alpha = carry[2 * n + p]
-        w_half = state[at.omega + p] + half * alpha
-        half_velocity[2 * n + p] = w_half
-        state[at.angle + p] += dt * w_half
-        state[at.omega + p] = w_half + half * alpha
+            half_velocity[k], drift, state[at.velocity + k] = midpoint.kick(
+                state[at.velocity + k], carry[k], half, dt)
+            state[at.position + k] += drift
+        w = 2 * n + p
+        half_velocity[w], turn, state[at.omega + p] = midpoint.kick(state[at.omega + p],
+                                                                    carry[w], half, dt)
+        state[at.angle + p] += turn
 
 
 @jit
@@ -98,19 +95,16 @@ def correct_kick(state, deriv, carry, half_velocity, n, dt, at):
         for a in range(2):
             k = 2 * p + a
             acceleration = deriv[at.velocity + k]
-            corrected = half_velocity[k] + half * acceleration
             carry[k] = acceleration
-            v_half = corrected + half * acceleration
-            half_velocity[k] = v_half
-            state[at.position + k] += dt * v_half
-            state[at.velocity + k] = v_half + half * acceleration
+            half_velocity[k], drift, state[at.velocity + k] = midpoint.kick(
+                half_velocity[k] + half * acceleration, acceleration, half, dt)
+            state[at.position + k] += drift
+        w = 2 * n + p
         alpha = deriv[at.omega + p]
-        spun = half_velocity[2 * n + p] + half * alpha
-        carry[2 * n + p] = alpha
-        w_half = spun + half * alpha
-        half_velocity[2 * n + p] = w_half
-        state[at.angle + p] += dt * w_half
-        state[at.omega + p] = w_half + half * alpha
+        carry[w] = alpha
+        half_velocity[w], turn, state[at.omega + p] = midpoint.kick(
+            half_velocity[w] + half * alpha, alpha, half, dt)
+        state[at.angle + p] += turn
 
 
 @jit

@@ -33,15 +33,11 @@ def kick_drift3(state, carry, half_velocity, n, dt, at):
     for p in range(n):
         for a in range(3):
             k = 3 * p + a
-            acceleration = carry[k]
-            v_half = state[at.velocity + k] + half * acceleration
-            half_velocity[k] = v_half
-            state[at.position + k] += dt * v_half
-            state[at.velocity + k] = v_half + half * acceleration
-            alpha = carry[3 * n + k]
-            w_half = state[at.omega + k] + half * alpha
-            half_velocity[3 * n + k] = w_half
-            state[at.omega + k] = w_half + half * alpha
+            half_velocity[k], drift, state[at.velocity + k] = midpoint.kick(
+                state[at.velocity + k], carry[k], half, dt)
+            state[at.position + k] += drift
+            half_velocity[3 * n + k], _, state[at.omega + k] = midpoint.kick(
+                state[at.omega + k], carry[3 * n + k], half, dt)  # (turned below)
         w = 3 * n + 3 * p
         _turn(state, at.angle + 4 * p, half_velocity[w], half_velocity[w + 1],
               half_velocity[w + 2], dt)
@@ -92,18 +88,15 @@ def correct_kick3(state, deriv, carry, half_velocity, n, dt, at, mass, inertia):
         for a in range(3):
             k = 3 * p + a
             acceleration = deriv[at.velocity + k] / mass[p]
-            corrected = half_velocity[k] + half * acceleration
             carry[k] = acceleration
-            v_half = corrected + half * acceleration
-            half_velocity[k] = v_half
-            state[at.position + k] += dt * v_half
-            state[at.velocity + k] = v_half + half * acceleration
+            half_velocity[k], drift, state[at.velocity + k] = midpoint.kick(
+                half_velocity[k] + half * acceleration, acceleration, half, dt)
+            state[at.position + k] += drift
+            w = 3 * n + k
             alpha = deriv[at.omega + k] / inertia[p]
-            spun = half_velocity[3 * n + k] + half * alpha
-            carry[3 * n + k] = alpha
-            w_half = spun + half * alpha
-            half_velocity[3 * n + k] = w_half
-            state[at.omega + k] = w_half + half * alpha
+            carry[w] = alpha
+            half_velocity[w], _, state[at.omega + k] = midpoint.kick(
+                half_velocity[w] + half * alpha, alpha, half, dt)
         w = 3 * n + 3 * p
         _turn(state, at.angle + 4 * p, half_velocity[w], half_velocity[w + 1],
               half_velocity[w + 2], dt)
