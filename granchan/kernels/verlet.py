@@ -53,20 +53,24 @@ def carry_size(n, dimension=2):
 # --------------------------------------------------------------------------
 # Element-wise updates
 # --------------------------------------------------------------------------
+@jit(forceinline=True)
+def _slots(p, a, n, at):
+    """Bead p's component a (0, 1: x, y; 2: the spin) as (its index in half_velocity and
+    carry, its velocity's in the state, its position's or angle's in the state)."""
+    if a < 2:
+        return 2 * p + a, at.velocity + 2 * p + a, at.position + 2 * p + a
+    return 2 * n + p, at.omega + p, at.angle + p
+
+
 @jit
 def kick_drift(state, carry, half_velocity, n, dt, at):
     """Step 1 and the velocity prediction, in place; half_velocity (3N,) gets v_h, w_h."""
     half = 0.5 * dt
     for p in range(n):
-        for a in range(2):
-            k = 2 * p + a
-            half_velocity[k], drift, state[at.velocity + k] = midpoint.kick(
-                state[at.velocity + k], carry[k], half, dt)
-            state[at.position + k] += drift
-        w = 2 * n + p
-        half_velocity[w], turn, state[at.omega + p] = midpoint.kick(state[at.omega + p],
-                                                                    carry[w], half, dt)
-        state[at.angle + p] += turn
+        for a in range(3):
+            h, v, s = _slots(p, a, n, at)
+            half_velocity[h], drift, state[v] = midpoint.kick(state[v], carry[h], half, dt)
+            state[s] += drift
 
 
 @jit
@@ -74,14 +78,11 @@ def correct(state, deriv, carry, half_velocity, n, dt, at):
     """Step 4, in place; keeps a_n+1, alpha_n+1 in carry."""
     half = 0.5 * dt
     for p in range(n):
-        for a in range(2):
-            k = 2 * p + a
-            acceleration = deriv[at.velocity + k]
-            state[at.velocity + k] = half_velocity[k] + half * acceleration
-            carry[k] = acceleration
-        alpha = deriv[at.omega + p]
-        state[at.omega + p] = half_velocity[2 * n + p] + half * alpha
-        carry[2 * n + p] = alpha
+        for a in range(3):
+            h, v, _ = _slots(p, a, n, at)
+            acceleration = deriv[v]
+            state[v] = half_velocity[h] + half * acceleration
+            carry[h] = acceleration
 
 
 @jit
@@ -92,19 +93,13 @@ def correct_kick(state, deriv, carry, half_velocity, n, dt, at):
     next)."""
     half = 0.5 * dt
     for p in range(n):
-        for a in range(2):
-            k = 2 * p + a
-            acceleration = deriv[at.velocity + k]
-            carry[k] = acceleration
-            half_velocity[k], drift, state[at.velocity + k] = midpoint.kick(
-                half_velocity[k] + half * acceleration, acceleration, half, dt)
-            state[at.position + k] += drift
-        w = 2 * n + p
-        alpha = deriv[at.omega + p]
-        carry[w] = alpha
-        half_velocity[w], turn, state[at.omega + p] = midpoint.kick(
-            half_velocity[w] + half * alpha, alpha, half, dt)
-        state[at.angle + p] += turn
+        for a in range(3):
+            h, v, s = _slots(p, a, n, at)
+            acceleration = deriv[v]
+            carry[h] = acceleration
+            half_velocity[h], drift, state[v] = midpoint.kick(
+                half_velocity[h] + half * acceleration, acceleration, half, dt)
+            state[s] += drift
 
 
 @jit
