@@ -294,13 +294,15 @@ def integrate_verlet(step, state, deriv, carry, scratch, pair_rows, wall_rows, p
         if lanes.record(lo, hi, 0, state, topology, schedule, probe, outputs,
                         lane_state) == 0:
             return dem.DONE, step
+    kicked = False  # the step's kick and drift already done by the last correction
     while step < schedule.step_end:
-        if lanes.past_skin(lo, hi, state, reference_x, reference_y, lane_state.status,
-                           topology.half_skin_sq):
-            return dem.REBUILD, step
-        lane_verlet.kick_drift(lo, hi, dt, state[0], state[1], state[2], state[3], state[4],
-                               state[5], carry[0], carry[1], carry[2], scratch[0], scratch[1],
-                               scratch[2])
+        if not kicked:
+            if lanes.past_skin(lo, hi, state, reference_x, reference_y, lane_state.status,
+                               topology.half_skin_sq):
+                return dem.REBUILD, step
+            lane_verlet.kick_drift(lo, hi, dt, state[0], state[1], state[2], state[3],
+                                   state[4], state[5], carry[0], carry[1], carry[2],
+                                   scratch[0], scratch[1], scratch[2])
         lane_verlet.midpoint_pairs(lo, hi, dt, exact_arm, topology.pair_i, topology.pair_j,
                                    topology.radius, state[0], state[1], scratch[0],
                                    scratch[1], scratch[2], pair_rows[1], state[6])
@@ -313,20 +315,29 @@ def integrate_verlet(step, state, deriv, carry, scratch, pair_rows, wall_rows, p
                                 wall_before)
         _evaluate(lo, hi, state, deriv, pair_rows, wall_rows, pair_plastic, wall_plastic,
                   topology, options, 1, probe)
-        lane_verlet.correct(lo, hi, dt, state[2], state[3], state[5], deriv[2], deriv[3],
-                            deriv[5], carry[0], carry[1], carry[2], scratch[0], scratch[1],
-                            scratch[2])
-        lane_verlet.truncation_pairs(lo, hi, topology.pair_i, topology.pair_j,
-                                     topology.radius, state[0], state[1], state[2], state[3],
-                                     state[6], pair_before, deriv[6], pair_rows[1], extra_dc,
-                                     extra_wk)
-        lane_verlet.truncation_walls(lo, hi, topology.wall_of, topology.wall_particle,
+        # (the truncation's rates at the corrected velocities, before they are written)
+        lane_verlet.truncation_pairs(lo, hi, half, topology.pair_i, topology.pair_j,
+                                     topology.radius, state[0], state[1], scratch[0],
+                                     scratch[1], deriv[2], deriv[3], state[6], pair_before,
+                                     deriv[6], pair_rows[1], extra_dc, extra_wk)
+        lane_verlet.truncation_walls(lo, hi, half, topology.wall_of, topology.wall_particle,
                                      topology.radius, topology.wall_point,
-                                     topology.wall_normal, state[0], state[1], state[2],
-                                     state[3], state[7], wall_before, deriv[7], wall_rows[1],
-                                     extra_dc, extra_wk)
+                                     topology.wall_normal, state[0], state[1], scratch[0],
+                                     scratch[1], deriv[2], deriv[3], state[7], wall_before,
+                                     deriv[7], wall_rows[1], extra_dc, extra_wk)
         lane_verlet.close_ledger(lo, hi, half, ledger, dledger, rates, extra_dc, extra_wk)
         step += 1
+        # the next step's kick fused with this correction where nothing reads the
+        # corrected state (verlet.integrate's rule): no sample or output, no rebuild next
+        kicked = (step < schedule.step_end and step % schedule.sensor_every != 0
+                  and step % schedule.output_every != 0
+                  and not lanes.past_skin(lo, hi, state, reference_x, reference_y,
+                                          lane_state.status, topology.half_skin_sq))
+        lane_verlet.correct(lo, hi, dt, 1 if kicked else 0, state[0], state[1], state[2],
+                            state[3], state[4], state[5], deriv[2], deriv[3], deriv[5],
+                            carry[0], carry[1], carry[2], scratch[0], scratch[1], scratch[2])
+        if kicked:
+            continue
         if step % schedule.sensor_every == 0:
             lanes.sensors(lo, hi, topology, probe)
             lanes.energies(lo, hi, state[2], state[3], state[5], topology.mass,

@@ -2,7 +2,8 @@
 
 Each function is :mod:`granchan.kernels.verlet`'s function of the same name
 lane by lane, the same arithmetic in the same order, so every lane is its
-single run bit for bit: ``kick_drift`` and ``correct`` (steps 1 and 4),
+single run bit for bit: ``kick_drift`` and ``correct`` (steps 1 and 4; ``correct``
+with ``kick`` is verlet.correct_kick, the next step's 1 in the same pass),
 the mid-step slip update (step 2: d_t += dt v_t at mid-step, for pairs and walls;
 kernels.midpoint),
 ``truncation_rates`` (D_c' and W_K' at the untruncated minus the truncated
@@ -35,11 +36,28 @@ def kick_drift(lo, hi, dt, x, y, vx, vy, angle, omega, ax, ay, alpha, hvx, hvy, 
 
 
 @jit_noalias
-def correct(lo, hi, dt, vx, vy, omega, dvx, dvy, domega, ax, ay, alpha, hvx, hvy, homega):
-    """verlet.correct: v_n+1 = v_h + dt/2 a_n+1; a_n+1 kept in ax, ay, alpha."""
+def correct(lo, hi, dt, kick, x, y, vx, vy, angle, omega, dvx, dvy, domega, ax, ay, alpha, hvx,
+            hvy, homega):
+    """verlet.correct: v_n+1 = v_h + dt/2 a_n+1; a_n+1 kept in ax, ay, alpha. With ``kick``
+    (not 0) verlet.correct_kick: the next step's kick and drift in the same pass."""
     half = 0.5 * dt
     first, end = lanes.unsigned(lo, hi)
     for p in range(vx.shape[0]):
+        if kick != 0:
+            for b in range(first, end):
+                ax[p, b] = dvx[p, b]
+                hvx[p, b], drift, vx[p, b] = midpoint.kick(hvx[p, b] + half * dvx[p, b],
+                                                           dvx[p, b], half, dt)
+                x[p, b] += drift
+                ay[p, b] = dvy[p, b]
+                hvy[p, b], drift, vy[p, b] = midpoint.kick(hvy[p, b] + half * dvy[p, b],
+                                                           dvy[p, b], half, dt)
+                y[p, b] += drift
+                alpha[p, b] = domega[p, b]
+                homega[p, b], turn, omega[p, b] = midpoint.kick(
+                    homega[p, b] + half * domega[p, b], domega[p, b], half, dt)
+                angle[p, b] += turn
+            continue
         for b in range(first, end):
             vx[p, b] = hvx[p, b] + half * dvx[p, b]
             ax[p, b] = dvx[p, b]
@@ -95,10 +113,11 @@ def midpoint_walls(lo, hi, dt, exact_arm, wall_of, wall_particle, radius, point,
 
 
 @jit_noalias
-def truncation_pairs(lo, hi, pair_i, pair_j, radius, x, y, vx, vy, slip, before, dslip,
-                     k_coef, extra_dc, extra_wk):
+def truncation_pairs(lo, hi, half, pair_i, pair_j, radius, x, y, hvx, hvy, dvx, dvy, slip,
+                     before, dslip, k_coef, extra_dc, extra_wk):
     """verlet.truncation_rates' pairs: each lane's sums (extra_dc, extra_wk (B,), set
-    here) over the pairs whose slip the truncation changed to a non-zero limit."""
+    here) over the pairs whose slip the truncation changed to a non-zero limit, d_n' at
+    the corrected velocities hvx + dt/2 dvx (:func:`correct`'s, not yet written)."""
     first, end = lanes.unsigned(lo, hi)
     for b in range(first, end):
         extra_dc[b] = 0.0
@@ -115,7 +134,9 @@ def truncation_pairs(lo, hi, pair_i, pair_j, radius, x, y, vx, vy, slip, before,
             dy = y[j, b] - y[i, b]
             dist = math.sqrt(dx * dx + dy * dy)
             overlap = radius[i, b] + radius[j, b] - dist
-            rate_n = ((vx[i, b] - vx[j, b]) * dx + (vy[i, b] - vy[j, b]) * dy) / dist
+            rate_n = (((hvx[i, b] + half * dvx[i, b]) - (hvx[j, b] + half * dvx[j, b])) * dx
+                      + ((hvy[i, b] + half * dvy[i, b]) - (hvy[j, b] + half * dvy[j, b]))
+                      * dy) / dist
             dc, wk = law.pre_truncation_rates(old, after, dslip[c, b], overlap, rate_n,
                                                   k_coef[c, b])
             extra_dc[b] += dc
@@ -123,8 +144,8 @@ def truncation_pairs(lo, hi, pair_i, pair_j, radius, x, y, vx, vy, slip, before,
 
 
 @jit_noalias
-def truncation_walls(lo, hi, wall_of, wall_particle, radius, point, normal, x, y, vx, vy, slip,
-                     before, dslip, k_coef, extra_dc, extra_wk):
+def truncation_walls(lo, hi, half, wall_of, wall_particle, radius, point, normal, x, y, hvx,
+                     hvy, dvx, dvy, slip, before, dslip, k_coef, extra_dc, extra_wk):
     """verlet.truncation_rates' walls, added to the pairs' sums (:func:`truncation_pairs`)."""
     first, end = lanes.unsigned(lo, hi)
     for q in range(wall_of.shape[0]):
@@ -136,7 +157,8 @@ def truncation_walls(lo, hi, wall_of, wall_particle, radius, point, normal, x, y
             if after == old or after == 0.0:
                 continue
             dist = (x[i, b] - point[w, 0]) * normal[w, 0] + (y[i, b] - point[w, 1]) * normal[w, 1]
-            rate_n = -(vx[i, b] * normal[w, 0] + vy[i, b] * normal[w, 1])
+            rate_n = -((hvx[i, b] + half * dvx[i, b]) * normal[w, 0]
+                       + (hvy[i, b] + half * dvy[i, b]) * normal[w, 1])
             dc, wk = law.pre_truncation_rates(old, after, dslip[q, b], radius[i, b] - dist,
                                                   rate_n, k_coef[q, b])
             extra_dc[b] += dc
