@@ -87,10 +87,9 @@ def correct(state, deriv, carry, half_velocity, n, dt, at):
 
 @jit
 def correct_kick(state, deriv, carry, half_velocity, n, dt, at):
-    """Step 4 of this step and step 1 of the next in one pass (:func:`correct` then
-    :func:`kick_drift`, the same operations in the same order: the same numbers), for a
-    step whose corrected velocities nothing reads (not sampled, not saved, no rebuild
-    next)."""
+    """:func:`correct` and the next step's :func:`kick_drift` fused into one pass over the
+    beads (their operations, in their order), where nothing reads the corrected
+    velocities: no sample, output or list rebuild at the end of the step."""
     half = 0.5 * dt
     for p in range(n):
         for a in range(3):
