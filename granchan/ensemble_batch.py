@@ -20,6 +20,7 @@ import numba
 import numpy as np
 
 from granchan.kernels import dem, ensemble
+from granchan.kernels.ensemble import aligned
 from granchan.kernels.neighbors import build_pairs, build_wall_contacts, carry_over
 from granchan.loop import drive
 from granchan.model.config import Config
@@ -85,9 +86,9 @@ class Batch:
                 *(ensemble.zeros((0, width)) for _ in range(5)))
         # each member's own radii, masses and inertias (N, B) and half skin (B,)
         self.radius, self.mass, self.inertia = (
-            ensemble.aligned(np.stack([getattr(p, name) for p in packings], axis=1))
+            aligned(np.stack([getattr(p, name) for p in packings], axis=1))
             for name in ("radius", "mass", "inertia"))
-        self.half_skin_sq = ensemble.aligned(np.array([(0.5 * c.skin) ** 2 for c in self.contacts]))
+        self.half_skin_sq = aligned(np.array([(0.5 * c.skin) ** 2 for c in self.contacts]))
         self.x0_rank = x0_ranks(first)  # (the same for every member: group_key)
         self.state = ensemble.new_fields(n, 0, 0, width)
         for b, p in enumerate(packings):
@@ -160,13 +161,13 @@ class Batch:
                                                 self.wall_plastic.history[:, b],
                                                 wall_particle, wall_of, n_walls)
         self.pair_keys, self.wall_keys = pair_keys, wall_keys
-        self.pair_rows = ensemble.LawRows(*(ensemble.aligned(r) for r in pair_rows[:HERTZ_COLUMNS]))
-        self.wall_rows = ensemble.LawRows(*(ensemble.aligned(r) for r in wall_rows[:HERTZ_COLUMNS]))
+        self.pair_rows = ensemble.LawRows(*(aligned(r) for r in pair_rows[:HERTZ_COLUMNS]))
+        self.wall_rows = ensemble.LawRows(*(aligned(r) for r in wall_rows[:HERTZ_COLUMNS]))
         if self.plastic:
             self.pair_plastic = ensemble.Plastic(
-                pair_history, *(ensemble.aligned(r) for r in pair_rows[HERTZ_COLUMNS:]))
+                pair_history, *(aligned(r) for r in pair_rows[HERTZ_COLUMNS:]))
             self.wall_plastic = ensemble.Plastic(
-                wall_history, *(ensemble.aligned(r) for r in wall_rows[HERTZ_COLUMNS:]))
+                wall_history, *(aligned(r) for r in wall_rows[HERTZ_COLUMNS:]))
         self.state = self.state._replace(pair_slip=pair_slip, wall_slip=wall_slip)
         self.scratch = [ensemble.new_fields(n, len(pair_keys), len(wall_keys), width)
                         for _ in range(1 if self.verlet else 3)]  # (RK4: k, sum, stage)
@@ -184,7 +185,7 @@ class Batch:
         lanes that have moved half a skin: those whose own lists ``simulate`` rebuilds
         at this step."""
         if self.reference is None:
-            self.reference = (ensemble.aligned(self.state.x), ensemble.aligned(self.state.y))
+            self.reference = (aligned(self.state.x), aligned(self.state.y))
             return
         moved = (self.state.x - self.reference[0]) ** 2 + (self.state.y - self.reference[1]) ** 2
         due = (moved.max(axis=0) > self.half_skin_sq) & \
@@ -256,15 +257,14 @@ class Batch:
         if out is not None:
             if out.energy.shape[1] >= sample_rows and out.angle.shape[1] >= state_rows:
                 return
-            held = out.energy.shape[1], out.angle.shape[1]
-            if self.sinks is not None:  # streamed: double to the caps and the run's end (a
-                # growth is a copy: growing by each chunk's rows cost 10 ms a chunk at B=64)
-                ends = self.recorded(self.total_steps + 1)
-                sample_rows, state_rows = (max(rows, min(2 * had, cap, end - first)) for
-                                           rows, had, cap, end, first in zip(
-                                               (sample_rows, state_rows), held,
-                                               (self.rows, self.frames), ends, self.row0))
-            sample_rows, state_rows = max(sample_rows, held[0]), max(state_rows, held[1])
+            held_samples, held_states = out.energy.shape[1], out.angle.shape[1]
+            if self.sinks is not None:  # streamed: double (each growth is a copy)
+                all_samples, all_states = self.recorded(self.total_steps + 1)
+                sample_rows = max(sample_rows, min(2 * held_samples, self.rows,
+                                                   all_samples - self.row0[0]))
+                state_rows = max(state_rows, min(2 * held_states, self.frames,
+                                                 all_states - self.row0[1]))
+            sample_rows, state_rows = max(sample_rows, held_samples), max(state_rows, held_states)
         zeros, n, width = ensemble.zeros, self.n, self.width
         fresh = ensemble.LaneOutputs(
             zeros((width, sample_rows, self.n_sensors)),
@@ -363,16 +363,16 @@ class Batch:
         if self.verlet:
             into(self.carry, "carry")
         self.rebuilds[:] = arrays["rebuilds"]
-        self.reference = (ensemble.aligned(arrays["reference/x"]), ensemble.aligned(arrays["reference/y"]))
+        self.reference = (aligned(arrays["reference/x"]), aligned(arrays["reference/y"]))
         self.pair_keys = np.asarray(arrays["pair_keys"], np.int64)
         self.wall_keys = np.asarray(arrays["wall_keys"], np.int64)
-        self.state = ensemble.Fields(*(ensemble.aligned(arrays[f"state/{name}"])
+        self.state = ensemble.Fields(*(aligned(arrays[f"state/{name}"])
                                        for name in ensemble.Fields._fields))
         if self.plastic:
             self.pair_plastic = self.pair_plastic._replace(
-                history=ensemble.aligned(arrays["pair_history"]))
+                history=aligned(arrays["pair_history"]))
             self.wall_plastic = self.wall_plastic._replace(
-                history=ensemble.aligned(arrays["wall_history"]))
+                history=aligned(arrays["wall_history"]))
         self._relist()  # (the saved keys again: the references are those they were built at)
         if not (np.array_equal(self.pair_keys, arrays["pair_keys"])
                 and np.array_equal(self.wall_keys, arrays["wall_keys"])):

@@ -138,7 +138,7 @@ def truncation_pairs(lo, hi, half, pair_i, pair_j, radius, x, y, hvx, hvy, dvx, 
                       + ((hvy[i, b] + half * dvy[i, b]) - (hvy[j, b] + half * dvy[j, b]))
                       * dy) / dist
             dc, wk = law.pre_truncation_rates(old, after, dslip[c, b], overlap, rate_n,
-                                                  k_coef[c, b])
+                                              k_coef[c, b])
             extra_dc[b] += dc
             extra_wk[b] += wk
 
@@ -160,7 +160,7 @@ def truncation_walls(lo, hi, half, wall_of, wall_particle, radius, point, normal
             rate_n = -((hvx[i, b] + half * dvx[i, b]) * normal[w, 0]
                        + (hvy[i, b] + half * dvy[i, b]) * normal[w, 1])
             dc, wk = law.pre_truncation_rates(old, after, dslip[q, b], radius[i, b] - dist,
-                                                  rate_n, k_coef[q, b])
+                                              rate_n, k_coef[q, b])
             extra_dc[b] += dc
             extra_wk[b] += wk
 

@@ -135,7 +135,7 @@ def truncation_rates(state, deriv, half_velocity, dt, slip_before, at, contacts,
                   + (_corrected(half_velocity, deriv, vel, 2 * i + 1, half)
                      - _corrected(half_velocity, deriv, vel, 2 * j + 1, half)) * dy) / dist
         dc, wk = law.pre_truncation_rates(before, after, deriv[at.pair_slip + c], overlap,
-                                       rate_n, pair_coef[c * step, 1])
+                                          rate_n, pair_coef[c * step, 1])
         extra_dc += dc
         extra_wk += wk
     for q in range(wall_of.shape[0]):
@@ -150,7 +150,7 @@ def truncation_rates(state, deriv, half_velocity, dt, slip_before, at, contacts,
         rate_n = -(_corrected(half_velocity, deriv, vel, 2 * i, half) * wall_normal[w, 0]
                    + _corrected(half_velocity, deriv, vel, 2 * i + 1, half) * wall_normal[w, 1])
         dc, wk = law.pre_truncation_rates(before, after, deriv[at.wall_slip + q],
-                                       radius[i] - dist, rate_n, wall_coef[q, 1])
+                                          radius[i] - dist, rate_n, wall_coef[q, 1])
         extra_dc += dc
         extra_wk += wk
     return extra_dc, extra_wk
@@ -242,7 +242,8 @@ def _time_loop(space):
                 dem3.evaluate3(state, deriv, contacts, bodies, options, yes, yes, sensing,
                                probe, dem3.no_midstep())
                 verlet3.keep_rates3(carry, deriv, n, at)
-                status = verlet3.record3_step(state, step, at, bodies, schedule, probe, outputs)
+                status = verlet3.record_corrected3(state, step, at, bodies, schedule, probe,
+                                                   outputs)
             deepest = probe.worst[0]
             if status != dem.DONE:
                 return status, 0, deepest
@@ -297,8 +298,8 @@ def _time_loop(space):
             if space == 2:
                 status = _record(state, step, at, bodies, schedule, probe, outputs)
             else:
-                status = verlet3.record3_step(state, step, at, bodies, schedule, probe,
-                                              outputs)
+                status = verlet3.record_corrected3(state, step, at, bodies, schedule, probe,
+                                                   outputs)
             if status != dem.DONE:
                 return status, step, deepest
         return dem.DONE, step, deepest

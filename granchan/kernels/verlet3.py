@@ -165,7 +165,7 @@ def truncation_rates3(state, deriv, half_velocity, dt, changed, before, at, cont
 
 
 @jit
-def record3_step(state, step, at, bodies, schedule, probe, outputs):
+def record_corrected3(state, step, at, bodies, schedule, probe, outputs):
     """Samples and outputs of step ``step`` after its evaluation (KE and KE_rot from the
     corrected velocities, PE and E_s from the evaluation)."""
     energy = probe.energy
