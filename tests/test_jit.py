@@ -5,6 +5,7 @@ import pkgutil
 from types import ModuleType
 
 import numba
+import numpy as np
 import pytest
 from numba.core.registry import CPUDispatcher
 
@@ -103,3 +104,47 @@ def test_touching_a_kernel_file_keeps_its_cache(tmp_path):
         assert run() == "1"  # loaded: the contents did not change
     finally:
         os.utime(plastic.__file__, (before.st_atime, before.st_mtime))
+
+
+
+def _scatter(values, k, add):
+    if add > 0.0:
+        values[k] += add
+    else:
+        values[k] -= add
+
+
+_helper = numba.njit(_scatter, inline="always")
+
+
+def _scatter_all(values, adds):
+    for k in range(adds.shape[0]):
+        if adds[k] != 0.0:
+            _helper(values, k % values.shape[0], adds[k])
+    return values[0]
+
+
+def test_a_borrowing_kernel_reads_and_writes_its_arrays_without_nrt():
+    kernel = _jit.uncached(_jit.jit_borrowing(_scatter_all))
+    values = np.zeros(3)
+    assert kernel(values, np.array([1.0, -2.0, 0.0, 4.0])) == 5.0
+    assert list(values) == [5.0, 2.0, 0.0]
+    text = kernel.inspect_llvm(kernel.signatures[0])
+    assert "NRT_incref" not in text.split("cpython")[0]  # (the kernel, not its wrapper)
+
+
+def _allocates(n):
+    return np.zeros(n)
+
+
+def test_a_borrowing_kernel_may_not_allocate():
+    with pytest.raises(numba.core.errors.TypingError, match="array passed into the function"):
+        _jit.uncached(_jit.jit_borrowing(_allocates))(3)
+
+
+def test_the_contact_loops_borrow():
+    # their bookkeeping helpers take arrays: with reference counting a run was 40-75%
+    # slower (docs/kernels.md, "One bookkeeping for pairs and walls")
+    from granchan.kernels import dem, dem3, lane_law
+    for kernel in (dem.evaluate, dem3.evaluate3, lane_law.pairs, lane_law.walls):
+        assert issubclass(kernel._compiler.pipeline_class, _jit._BorrowingCompiler), kernel

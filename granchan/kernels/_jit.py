@@ -11,8 +11,8 @@ hot loop. ``nogil=True``: kernels can run in threads (sweeps, fits).
 Use as ``@jit`` or with extra numba.njit options, e.g. ``@jit(forceinline=True)``
 for the scalar helpers of a hot loop (compiled once, inlined by LLVM: the
 contact law) or ``@jit(inline="always")`` for a helper that takes arrays
-(inlined into Numba's IR, so no reference counting per call, but typed
-again in every caller). An extra option
+(inlined into Numba's IR and typed again in every caller; free of reference
+counting only in a caller compiled with :func:`jit_borrowing`). An extra option
 may not override the policy (that raises TypeError): a kernel that must
 differ says so in its own code.
 """
@@ -76,16 +76,45 @@ class _NoAliasCompiler(numba.core.compiler.Compiler):
         return super().define_pipelines()
 
 
-def jit_noalias(function=None, **extra):
+class _BorrowingCompiler(numba.core.compiler.Compiler):
+    """Numba's standard pipeline without its reference counting (see :func:`jit_borrowing`)."""
+
+    def __init__(self, typingctx, targetctx, library, args, return_type, flags, locals):
+        flags.nrt = False  # (read when the target context is made, before the pipelines)
+        super().__init__(typingctx, targetctx, library, args, return_type, flags, locals)
+
+
+class _NoAliasBorrowingCompiler(_BorrowingCompiler, _NoAliasCompiler):
+    """Both: ``noalias`` and no reference counting (``jit_noalias(borrowing=True)``)."""
+
+
+def jit_borrowing(function=None, **extra):
+    """:func:`jit` for a kernel that takes arrays and only reads and writes their elements,
+    compiled without Numba's reference counting (NRT): it borrows its caller's references.
+
+    With NRT, every array a function passes to an IR-inlined helper
+    (``inline="always"``) is incref'd and decref'd around it, with atomic
+    operations that Numba's reference pruning keeps where the code branches:
+    written as helpers, the contact bookkeeping of ``dem.evaluate`` made a run
+    40-75% slower; without NRT the same helpers cost nothing
+    (docs/kernels.md). Such a kernel may not allocate an array, nor return
+    one: Numba refuses to compile an allocation without NRT.
+    """
+    return jit(function, pipeline_class=_BorrowingCompiler, **extra)
+
+
+def jit_noalias(function=None, borrowing=False, **extra):
     """:func:`jit` for a kernel whose array arguments never overlap one that it writes.
 
     Numba marks the data pointers of such a function's arguments LLVM
     ``noalias`` (as it does for a ``prange`` body it finds alias-free), so
     LLVM vectorizes its loops without runtime overlap checks. The caller
     promises that no array it writes shares memory with another argument:
-    a broken promise gives wrong numbers, not an error.
+    a broken promise gives wrong numbers, not an error. ``borrowing``: also
+    without reference counting, as :func:`jit_borrowing`.
     """
-    return jit(function, pipeline_class=_NoAliasCompiler, **extra)
+    compiler = _NoAliasBorrowingCompiler if borrowing else _NoAliasCompiler
+    return jit(function, pipeline_class=compiler, **extra)
 
 
 def uncached(kernel):

@@ -41,7 +41,7 @@ import numpy as np
 
 from granchan.kernels import _jit, law, plastic
 from granchan.kernels import midpoint as midpoint_rates
-from granchan.kernels._jit import jit
+from granchan.kernels._jit import jit, jit_borrowing
 
 # Status codes returned by the time loops.
 DONE, REBUILD, NOT_FINITE, OVERLAP, LEDGER = 0, 1, 2, 3, 4
@@ -116,7 +116,7 @@ def loop_start(state, contacts, bodies, outputs):
     return n, at, probe, state[at.position:at.velocity].reshape(n, 2)
 
 
-@jit
+@jit_borrowing
 def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing, probe,
              mid_dt, half_velocity, slip_before):
     """Derivative ``deriv`` of ``state`` (one RK4 stage); optionally truncate and sample.
@@ -132,8 +132,8 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
       keep the slip it reaches in slip_before (P + Q,), before its law; RK4 passes 0
       and empty arrays.
     """
-    # (Past 80 lines on purpose: helpers taking arrays make Numba count references on
-    # every call, 15-25% of a small run's step; see kernels/rk4.py.)
+    # (Compiled without reference counting, _jit.jit_borrowing: its IR-inlined helpers
+    # taking arrays, keep and reset_open, would otherwise cost a small run 40-75%.)
     pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef = contacts
     radius, mass, inertia, wall_point, wall_normal = bodies
     coulomb_total, exact_arm = options
@@ -153,68 +153,39 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     for p in range(n):
         deriv[at.angle + p] = state[om + p]
         deriv[om + p] = 0.0
-    rate_dn = 0.0
-    rate_dt = 0.0
-    rate_dc = 0.0
-    rate_wk = 0.0
-    rate_pl = 0.0
-    elastic = 0.0
-    spring = 0.0
+    sums = law.NO_SUMS
     deepest = 0.0
     if sample:
-        for s in range(front.shape[0]):
-            front[s] = 0.0
-            back[s] = 0.0
+        front[:] = 0.0
+        back[:] = 0.0
 
     for c in range(pair_i.shape[0]):
-        i, j, r = pair_i[c], pair_j[c], c * step  # (r: its coefficient row)
+        i, j, row = pair_i[c], pair_j[c], c * step  # (row: its coefficient row)
         slot, held = at.pair_slip + c, at.pair_history + c
         if midpoint:
             state[slot] += mid_dt * midpoint_rates.mid_pair(
-                c, r, state, half_velocity, n, mid_half, pos, pair_i, pair_j, pair_coef,
+                c, row, state, half_velocity, n, mid_half, pos, pair_i, pair_j, pair_coef,
                 radius, exact_arm)
             slip_before[c] = state[slot]
-        if plastic:
-            deriv[held] = 0.0
         dx = state[pos + 2 * j] - state[pos + 2 * i]
         dy = state[pos + 2 * j + 1] - state[pos + 2 * i + 1]
         reach = radius[i] + radius[j]
         if dx * dx + dy * dy >= reach * reach:
-            if truncate and state[slot] != 0.0:
-                state[slot] = 0.0
-            if plastic and truncate and state[held] != 0.0:
-                state[held] = 0.0
-            deriv[slot] = 0.0
+            reset_open(state, deriv, slot, held, plastic, truncate)
             continue
         # (a Hertz run's rows end at mu: d_y = inf, and no history)
-        _, overlap, fx, fy, torque_i, torque_j, slip, slip_rate, booked, r_dn, r_dt, r_dc, \
-            r_wk, pe, es, history, r_pl = law.pair_law(
-                dx, dy, state[vel + 2 * i] - state[vel + 2 * j],
-                state[vel + 2 * i + 1] - state[vel + 2 * j + 1], state[om + i], state[om + j],
-                state[slot], state[held] if plastic else 0.0, radius[i], radius[j],
-                pair_coef[r, 0], pair_coef[r, 1], pair_coef[r, 2], pair_coef[r, 3],
-                pair_coef[r, 4], pair_coef[r, 5] if plastic else math.inf,
-                pair_coef[r, 6] if plastic else 0.0, pair_coef[r, 7] if plastic else 0.0,
-                pair_coef[r, 8] if plastic else 0.0, coulomb_total, exact_arm, truncate, False)
-        if truncate:
-            state[slot] = slip
-            if plastic:
-                state[held] = history
-            if booked != 0.0:
-                state[led + FRICTION_LOSS] += booked
-        deriv[slot] = slip_rate
-        rate_dn += r_dn
-        rate_dt += r_dt
-        rate_dc += r_dc
-        rate_wk += r_wk
-        rate_pl += r_pl
-        elastic += pe
-        spring += es
-        deriv[vel + 2 * i] -= fx
-        deriv[vel + 2 * i + 1] -= fy
+        law_out = law.pair_law(
+            dx, dy, state[vel + 2 * i] - state[vel + 2 * j],
+            state[vel + 2 * i + 1] - state[vel + 2 * j + 1], state[om + i], state[om + j],
+            state[slot], state[held] if plastic else 0.0, radius[i], radius[j],
+            pair_coef[row, 0], pair_coef[row, 1], pair_coef[row, 2], pair_coef[row, 3],
+            pair_coef[row, 4], pair_coef[row, 5] if plastic else math.inf,
+            pair_coef[row, 6] if plastic else 0.0, pair_coef[row, 7] if plastic else 0.0,
+            pair_coef[row, 8] if plastic else 0.0, coulomb_total, exact_arm, truncate, False)
+        sums = keep(state, deriv, at, slot, held, i, plastic, truncate, law_out, sums)
+        _, overlap, fx, fy, _, torque_j = law_out[:6]
         deriv[vel + 2 * j] += fx
         deriv[vel + 2 * j + 1] += fy
-        deriv[om + i] -= torque_i
         deriv[om + j] -= torque_j
         if sample:
             ratio = overlap / min(radius[i], radius[j])
@@ -232,47 +203,24 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
                 q, state, half_velocity, n, mid_half, pos, wall_of, wall_particle, wall_coef,
                 radius, wall_point, wall_normal, exact_arm)
             slip_before[n_pairs + q] = state[slot]
-        if plastic:
-            deriv[held] = 0.0
         x = state[pos + 2 * i]
         y = state[pos + 2 * i + 1]
         dist = (x - wall_point[w, 0]) * wall_normal[w, 0] + (y - wall_point[w, 1]) \
             * wall_normal[w, 1]
         if radius[i] - dist <= 0.0:
-            if truncate and state[slot] != 0.0:
-                state[slot] = 0.0
-            if plastic and truncate and state[held] != 0.0:
-                state[held] = 0.0
-            deriv[slot] = 0.0
+            reset_open(state, deriv, slot, held, plastic, truncate)
             continue
-        _, overlap, fx, fy, torque_i, _, slip, slip_rate, booked, r_dn, r_dt, r_dc, r_wk, \
-            pe, es, history, r_pl = law.wall_law(
-                x, y, state[vel + 2 * i], state[vel + 2 * i + 1], state[om + i], state[slot],
-                state[held] if plastic else 0.0, radius[i], wall_point[w, 0],
-                wall_point[w, 1], wall_normal[w, 0], wall_normal[w, 1], wall_coef[q, 0],
-                wall_coef[q, 1], wall_coef[q, 2], wall_coef[q, 3], wall_coef[q, 4],
-                wall_coef[q, 5] if plastic else math.inf, wall_coef[q, 6] if plastic else 0.0,
-                wall_coef[q, 7] if plastic else 0.0, wall_coef[q, 8] if plastic else 0.0,
-                coulomb_total, exact_arm, truncate, False)
-        if truncate:
-            state[slot] = slip
-            if plastic:
-                state[held] = history
-            if booked != 0.0:
-                state[led + FRICTION_LOSS] += booked
-        deriv[slot] = slip_rate
-        rate_dn += r_dn
-        rate_dt += r_dt
-        rate_dc += r_dc
-        rate_wk += r_wk
-        rate_pl += r_pl
-        elastic += pe
-        spring += es
-        deriv[vel + 2 * i] -= fx
-        deriv[vel + 2 * i + 1] -= fy
-        deriv[om + i] -= torque_i
+        law_out = law.wall_law(
+            x, y, state[vel + 2 * i], state[vel + 2 * i + 1], state[om + i], state[slot],
+            state[held] if plastic else 0.0, radius[i], wall_point[w, 0], wall_point[w, 1],
+            wall_normal[w, 0], wall_normal[w, 1], wall_coef[q, 0], wall_coef[q, 1],
+            wall_coef[q, 2], wall_coef[q, 3], wall_coef[q, 4],
+            wall_coef[q, 5] if plastic else math.inf, wall_coef[q, 6] if plastic else 0.0,
+            wall_coef[q, 7] if plastic else 0.0, wall_coef[q, 8] if plastic else 0.0,
+            coulomb_total, exact_arm, truncate, False)
+        sums = keep(state, deriv, at, slot, held, i, plastic, truncate, law_out, sums)
         if sample:
-            ratio = overlap / radius[i]
+            ratio = law_out[1] / radius[i]
             if ratio > deepest:
                 deepest = ratio
 
@@ -280,14 +228,51 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
         deriv[vel + 2 * p] /= mass[p]
         deriv[vel + 2 * p + 1] /= mass[p]
         deriv[om + p] /= inertia[p]
-    deriv[led] = rate_dn
-    deriv[led + 1] = rate_dt
-    deriv[led + 2] = rate_dc
-    deriv[led + 3] = rate_wk
-    deriv[led + 4] = rate_pl
+    for k in range(N_LEDGER):
+        deriv[led + k] = sums[k]
     if sample:
-        store_energy(state, at, mass, inertia, elastic, spring, energy)
+        store_energy(state, at, mass, inertia, sums[N_LEDGER], sums[N_LEDGER + 1], energy)
         worst[0] = deepest
+
+
+@jit(inline="always")
+def keep(state, deriv, at, slot, held, i, plastic, truncate, law_out, sums):
+    """A touching contact's bookkeeping, pairs and walls alike; returns ``sums`` with its
+    terms added (:func:`law.add_sums`).
+
+    law_out is law.pair_law's (or wall_law's) result. At step start
+    (``truncate``) the contact's slip and history in ``state`` (slots ``slot``,
+    ``held``) become the law's, and the spring energy the truncation removed is
+    booked to D_c. Its slip rate (and a history rate of 0) goes into ``deriv``, and
+    the force and torque on bead i (a pair's bead j: the caller).
+    """
+    if truncate:
+        state[slot] = law_out[6]
+        if plastic:
+            state[held] = law_out[15]
+        if law_out[8] != 0.0:
+            state[at.ledger + FRICTION_LOSS] += law_out[8]
+    deriv[slot] = law_out[7]
+    if plastic:  # (a history changes at step start only)
+        deriv[held] = 0.0
+    deriv[at.velocity + 2 * i] -= law_out[2]
+    deriv[at.velocity + 2 * i + 1] -= law_out[3]
+    deriv[at.omega + i] -= law_out[4]
+    return law.add_sums(sums, law_out[9], law_out[10], law_out[11], law_out[12],
+                        law_out[16], law_out[13], law_out[14])
+
+
+@jit(inline="always")
+def reset_open(state, deriv, slot, held, plastic, truncate):
+    """An open contact (pairs and walls alike): its slip and history reset to 0 at step
+    start (an exact 0 left as it is: a -0.0 stays), and slip and history rates of 0."""
+    if truncate and state[slot] != 0.0:
+        state[slot] = 0.0
+    if plastic and truncate and state[held] != 0.0:
+        state[held] = 0.0
+    deriv[slot] = 0.0
+    if plastic:
+        deriv[held] = 0.0
 
 
 @jit(inline="always")

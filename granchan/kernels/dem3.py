@@ -25,7 +25,7 @@ from collections import namedtuple
 import numpy as np
 
 from granchan.kernels import _jit, dem, law, law3, midpoint, plastic, record3
-from granchan.kernels._jit import jit
+from granchan.kernels._jit import jit, jit_borrowing
 from granchan.kernels.dem import HERTZ_COLUMNS, FRICTION_LOSS, N_LEDGER
 
 
@@ -67,7 +67,7 @@ def loop_start3(state, contacts, bodies, outputs):
     return n, at, probe, state[at.position:at.velocity].reshape(n, 3)
 
 
-@jit
+@jit_borrowing
 def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing, probe,
               midstep):
     """Derivative ``deriv`` of the 3D ``state``; optionally truncate and sample (as
@@ -81,8 +81,7 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
     the velocity and spin blocks of ``deriv`` are then the forces and torques
     (verlet3.correct3 divides them by the masses and inertias).
     """
-    # (One function past 80 lines on purpose, as dem.evaluate: helpers taking
-    # arrays count references on every call.)
+    # (Compiled without reference counting, as dem.evaluate: its helpers take arrays.)
     pair_i, pair_j, pair_coef, wall_of, wall_particle, wall_coef = contacts
     radius, mass, inertia, wall_point, wall_normal = bodies
     coulomb_total, exact_arm = options
@@ -105,41 +104,24 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
     if not mid_on:  # (the orientations' rates: orientation_rates, RK4 only)
         for k in range(4 * n):
             deriv[quat + k] = 0.0
-    rate_dn = 0.0
-    rate_dt = 0.0
-    rate_dc = 0.0
-    rate_wk = 0.0
-    rate_pl = 0.0
-    elastic = 0.0
-    spring = 0.0
+    sums = law.NO_SUMS
     deepest = 0.0
     if sample:
-        for s in range(front.shape[0]):
-            front[s] = 0.0
-            back[s] = 0.0
+        front[:] = 0.0
+        back[:] = 0.0
 
     for c in range(pair_i.shape[0]):
         i = pair_i[c]
         j = pair_j[c]
         slot = at.pair_slip + 3 * c
         held = at.pair_history + c
-        if plastic:
-            deriv[held] = 0.0
         dx = state[pos + 3 * j] - state[pos + 3 * i]
         dy = state[pos + 3 * j + 1] - state[pos + 3 * i + 1]
         dz = state[pos + 3 * j + 2] - state[pos + 3 * i + 2]
         reach = radius[i] + radius[j]
         dist_sq = dx * dx + dy * dy + dz * dz
         if dist_sq >= reach * reach:
-            if truncate and (state[slot] != 0.0 or state[slot + 1] != 0.0
-                             or state[slot + 2] != 0.0):
-                for a in range(3):
-                    state[slot + a] = 0.0
-            if plastic and truncate and state[held] != 0.0:
-                state[held] = 0.0
-            if not mid_on:  # (Verlet reads the slip rates of truncated contacts only)
-                for a in range(3):
-                    deriv[slot + a] = 0.0
+            reset_open3(state, deriv, slot, held, plastic, truncate, mid_on)
             continue
         dist = math.sqrt(dist_sq)
         overlap = reach - dist
@@ -175,8 +157,7 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
                 xi_x += mid_dt * r_x
                 xi_y += mid_dt * r_y
                 xi_z += mid_dt * r_z
-        fx, fy, fz, tx, ty, tz, sx, sy, sz, r_x, r_y, r_z, booked, r_dn, r_dt, r_dc, r_wk, \
-            pe, es, history, r_pl = law3.contact_law3(
+        law_out = law3.contact_law3(
                 overlap, inverse, dx * inverse, dy * inverse, dz * inverse,
                 state[vel + 3 * i] - state[vel + 3 * j],
                 state[vel + 3 * i + 1] - state[vel + 3 * j + 1],
@@ -189,51 +170,24 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
                 pair_coef[r, 4], pair_coef[r, 5] if plastic else math.inf,
                 pair_coef[r, 6] if plastic else 0.0, pair_coef[r, 7] if plastic else 0.0,
                 pair_coef[r, 8] if plastic else 0.0, coulomb_total, truncate)
-        if mid_on and (sx != xi_x or sy != xi_y or sz != xi_z):
+        if mid_on and (law_out[6] != xi_x or law_out[7] != xi_y or law_out[8] != xi_z):
             _note_change(changed, before, c, xi_x, xi_y, xi_z)
-        if truncate or mid_on:
-            state[slot] = sx
-            state[slot + 1] = sy
-            state[slot + 2] = sz
-            if plastic:
-                state[held] = history
-            if booked != 0.0:
-                state[led + FRICTION_LOSS] += booked
-        deriv[slot] = r_x
-        deriv[slot + 1] = r_y
-        deriv[slot + 2] = r_z
-        rate_dn += r_dn
-        rate_dt += r_dt
-        rate_dc += r_dc
-        rate_wk += r_wk
-        rate_pl += r_pl
-        elastic += pe
-        spring += es
-        deriv[vel + 3 * i] -= fx
-        deriv[vel + 3 * i + 1] -= fy
-        deriv[vel + 3 * i + 2] -= fz
-        deriv[vel + 3 * j] += fx
-        deriv[vel + 3 * j + 1] += fy
-        deriv[vel + 3 * j + 2] += fz
-        deriv[om + 3 * i] -= arm_i * tx
-        deriv[om + 3 * i + 1] -= arm_i * ty
-        deriv[om + 3 * i + 2] -= arm_i * tz
-        deriv[om + 3 * j] -= arm_j * tx
-        deriv[om + 3 * j + 1] -= arm_j * ty
-        deriv[om + 3 * j + 2] -= arm_j * tz
+        sums = keep3(state, deriv, at, slot, held, i, arm_i, plastic, truncate or mid_on,
+                     law_out, sums)
+        for a in range(3):
+            deriv[vel + 3 * j + a] += law_out[a]
+            deriv[om + 3 * j + a] -= arm_j * law_out[3 + a]
         if sample:
             ratio = overlap / min(radius[i], radius[j])
             if ratio > deepest:
                 deepest = ratio
-            dem._sensor_pair(i, j, fx, sensor_slot, x0, front, back)
+            dem._sensor_pair(i, j, law_out[0], sensor_slot, x0, front, back)
 
     for q in range(wall_of.shape[0]):
         i = wall_particle[q]
         w = wall_of[q]
         slot = at.wall_slip + 3 * q
         held = at.wall_history + q
-        if plastic:
-            deriv[held] = 0.0
         x = state[pos + 3 * i]
         y = state[pos + 3 * i + 1]
         z = state[pos + 3 * i + 2]
@@ -241,15 +195,7 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
             * wall_normal[w, 1] + (z - wall_point[w, 2]) * wall_normal[w, 2]
         overlap = radius[i] - dist
         if overlap <= 0.0:
-            if truncate and (state[slot] != 0.0 or state[slot + 1] != 0.0
-                             or state[slot + 2] != 0.0):
-                for a in range(3):
-                    state[slot + a] = 0.0
-            if plastic and truncate and state[held] != 0.0:
-                state[held] = 0.0
-            if not mid_on:  # (Verlet reads the slip rates of truncated contacts only)
-                for a in range(3):
-                    deriv[slot + a] = 0.0
+            reset_open3(state, deriv, slot, held, plastic, truncate, mid_on)
             continue
         arm = radius[i] - 0.5 * overlap if exact_arm else radius[i]
         xi_x = state[slot]
@@ -272,8 +218,7 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
                 xi_y += mid_dt * r_y
                 xi_z += mid_dt * r_z
         # n from the centre towards the wall: minus the inward normal; j is the wall
-        fx, fy, fz, tx, ty, tz, sx, sy, sz, r_x, r_y, r_z, booked, r_dn, r_dt, r_dc, r_wk, \
-            pe, es, history, r_pl = law3.contact_law3(
+        law_out = law3.contact_law3(
                 overlap, 0.0, -wall_normal[w, 0], -wall_normal[w, 1], -wall_normal[w, 2],
                 state[vel + 3 * i], state[vel + 3 * i + 1], state[vel + 3 * i + 2],
                 arm * state[om + 3 * i], arm * state[om + 3 * i + 1],
@@ -283,32 +228,10 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
                 wall_coef[q, 4], wall_coef[q, 5] if plastic else math.inf,
                 wall_coef[q, 6] if plastic else 0.0, wall_coef[q, 7] if plastic else 0.0,
                 wall_coef[q, 8] if plastic else 0.0, coulomb_total, truncate)
-        if mid_on and (sx != xi_x or sy != xi_y or sz != xi_z):
+        if mid_on and (law_out[6] != xi_x or law_out[7] != xi_y or law_out[8] != xi_z):
             _note_change(changed, before, n_pairs + q, xi_x, xi_y, xi_z)
-        if truncate or mid_on:
-            state[slot] = sx
-            state[slot + 1] = sy
-            state[slot + 2] = sz
-            if plastic:
-                state[held] = history
-            if booked != 0.0:
-                state[led + FRICTION_LOSS] += booked
-        deriv[slot] = r_x
-        deriv[slot + 1] = r_y
-        deriv[slot + 2] = r_z
-        rate_dn += r_dn
-        rate_dt += r_dt
-        rate_dc += r_dc
-        rate_wk += r_wk
-        rate_pl += r_pl
-        elastic += pe
-        spring += es
-        deriv[vel + 3 * i] -= fx
-        deriv[vel + 3 * i + 1] -= fy
-        deriv[vel + 3 * i + 2] -= fz
-        deriv[om + 3 * i] -= arm * tx
-        deriv[om + 3 * i + 1] -= arm * ty
-        deriv[om + 3 * i + 2] -= arm * tz
+        sums = keep3(state, deriv, at, slot, held, i, arm, plastic, truncate or mid_on,
+                     law_out, sums)
         if sample:
             ratio = overlap / radius[i]
             if ratio > deepest:
@@ -319,17 +242,57 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
             for a in range(3):
                 deriv[vel + 3 * p + a] /= mass[p]
                 deriv[om + 3 * p + a] /= inertia[p]
-    deriv[led] = rate_dn
-    deriv[led + 1] = rate_dt
-    deriv[led + 2] = rate_dc
-    deriv[led + 3] = rate_wk
-    deriv[led + 4] = rate_pl
+    for k in range(N_LEDGER):
+        deriv[led + k] = sums[k]
     if sample:
-        record3.store_energy3(state, at, mass, inertia, elastic, spring, energy)
+        record3.store_energy3(state, at, mass, inertia, sums[N_LEDGER], sums[N_LEDGER + 1],
+                              energy)
         worst[0] = deepest
 
 
-@jit(forceinline=True)
+@jit(inline="always")
+def keep3(state, deriv, at, slot, held, i, arm, plastic, store, law_out, sums):
+    """A touching contact's bookkeeping, pairs and walls alike (dem.keep in 3D); returns
+    ``sums`` with its terms added. law_out is law3.contact_law3's result; with ``store``
+    (step start, or Verlet's mid-step update) the contact's xi and history in ``state``
+    become the law's, and the spring energy the truncation removed is booked to D_c.
+    Its xi' (and a history rate of 0) goes into ``deriv``, with the force and torque on
+    bead i (torque arm ``arm``; a pair's bead j: the caller)."""
+    if store:
+        for a in range(3):
+            state[slot + a] = law_out[6 + a]
+        if plastic:
+            state[held] = law_out[19]
+        if law_out[12] != 0.0:
+            state[at.ledger + FRICTION_LOSS] += law_out[12]
+    if plastic:  # (a history changes at step start only)
+        deriv[held] = 0.0
+    for a in range(3):
+        deriv[slot + a] = law_out[9 + a]
+        deriv[at.velocity + 3 * i + a] -= law_out[a]
+        deriv[at.omega + 3 * i + a] -= arm * law_out[3 + a]
+    return law.add_sums(sums, law_out[13], law_out[14], law_out[15], law_out[16],
+                        law_out[20], law_out[17], law_out[18])
+
+
+@jit(inline="always")
+def reset_open3(state, deriv, slot, held, plastic, truncate, midstep):
+    """An open contact (pairs and walls alike; dem.reset_open in 3D): its xi and history
+    reset to 0 at step start, a history rate of 0, and (RK4 only: Verlet reads the xi'
+    of truncated contacts alone) an xi' of 0."""
+    if truncate and (state[slot] != 0.0 or state[slot + 1] != 0.0 or state[slot + 2] != 0.0):
+        for a in range(3):
+            state[slot + a] = 0.0
+    if plastic and truncate and state[held] != 0.0:
+        state[held] = 0.0
+    if plastic:
+        deriv[held] = 0.0
+    if not midstep:
+        for a in range(3):
+            deriv[slot + a] = 0.0
+
+
+@jit(inline="always")
 def _note_change(changed, before, contact, xi_x, xi_y, xi_z):
     """List ``contact`` as one whose xi the truncation changed from (xi_x, xi_y, xi_z)."""
     count = changed[0] + 1

@@ -52,6 +52,37 @@ def _wall(x, y, vx, vy, omega, slip, history, radius, point_x, point_y, normal_x
 
 
 @jit(inline="always")
+def _keep(c, b, r, old, truncate, slip, history, ledger, dslip, rate_dn, rate_dt, rate_dc,
+          rate_wk, rate_pl, elastic, spring):
+    """Lane b of contact c (pairs and walls alike): its law's results ``r`` (:func:`_pair`'s
+    layout; ``old`` its slip before) into its slip, history, ledger, slip rate and the
+    lane's sums, as the scalar kernel's bookkeeping does.
+
+    Stores without branches, for the vectorizer: an opened contact's slip is reset at
+    step start, a -0.0 kept as the scalar kernel keeps it; the history is raised to the
+    overlap at step start, or reset; booked is 0 unless truncating, and adding 0
+    changes no sum.
+    """
+    reset = 0.0 if old != 0.0 else old
+    truncated = r[6] if r[0] != 0.0 else reset
+    slip[c, b] = truncated if truncate != 0 else old
+    if history is not None:  # (pruned by type: Hertz)
+        held = history[c, b]
+        kept = 0.0 if held != 0.0 else held
+        raised = r[15] if r[0] != 0.0 else kept
+        history[c, b] = raised if truncate != 0 else held
+        rate_pl[b] += r[16]
+    ledger[dem.FRICTION_LOSS, b] += r[8]
+    dslip[c, b] = r[7]
+    rate_dn[b] += r[9]
+    rate_dt[b] += r[10]
+    rate_dc[b] += r[11]
+    rate_wk[b] += r[12]
+    elastic[b] += r[13]
+    spring[b] += r[14]
+
+
+@jit(inline="always")
 def _skip(lo, hi, c, slip, dslip, truncate):
     """Contact c is open in every lane: what the law gives an open contact, without it."""
     first, end = lanes.unsigned(lo, hi)
@@ -71,14 +102,15 @@ def _skip_history(lo, hi, c, history):
         history[c, b] = 0.0 if held != 0.0 else held
 
 
-# The loop bodies below write one line per output array (longer than 80 lines:
-# a helper taking arrays would count references per call, docs/kernels.md).
+# The loops below are compiled without reference counting (``borrowing``,
+# _jit.jit_borrowing), so their helpers taking arrays (_keep, _skip) cost no
+# atomic reference counts per contact.
 # Thornton's arrays (history, yield_overlap, yield_force, plastic_slope,
 # recovery) are None in a Hertz batch: Numba prunes every ``history is None``
 # branch by the argument's type, so a Hertz batch compiles (and runs) the
 # Hertz-only law as before, and a Thornton batch the elastic-plastic one,
 # each loop body straight-line for the vectorizer.
-@jit_noalias
+@jit_noalias(borrowing=True)
 def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x, y, vx, vy,
           omega, slip, ledger, dvx, dvy, domega, dslip, hertz, k_coef, cn_coef, ct_coef, mu,
           history, yield_overlap, yield_force, plastic_slope, recovery, rate_dn, rate_dt,
@@ -126,26 +158,8 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
                           ct_coef[c, b], mu[c, b], yield_overlap[c, b], yield_force[c, b],
                           plastic_slope[c, b], recovery[c, b], coulomb_total, exact_arm,
                           truncate, True)
-            # (stores without branches: an opened contact's slip is reset at step
-            # start, a -0.0 kept as the scalar kernel keeps it; booked is 0 unless
-            # truncating, and adding 0 changes no sum)
-            reset = 0.0 if old != 0.0 else old
-            truncated = r[6] if r[0] != 0.0 else reset
-            slip[c, b] = truncated if truncate != 0 else old
-            if history is not None:  # raised to the overlap at step start, or reset
-                held = history[c, b]
-                kept = 0.0 if held != 0.0 else held
-                raised = r[15] if r[0] != 0.0 else kept
-                history[c, b] = raised if truncate != 0 else held
-                rate_pl[b] += r[16]
-            ledger[dem.FRICTION_LOSS, b] += r[8]
-            dslip[c, b] = r[7]
-            rate_dn[b] += r[9]
-            rate_dt[b] += r[10]
-            rate_dc[b] += r[11]
-            rate_wk[b] += r[12]
-            elastic[b] += r[13]
-            spring[b] += r[14]
+            _keep(c, b, r, old, truncate, slip, history, ledger, dslip, rate_dn, rate_dt,
+                  rate_dc, rate_wk, rate_pl, elastic, spring)
             dvx[i, b] -= r[2]
             dvy[i, b] -= r[3]
             dvx[j, b] += r[2]
@@ -160,7 +174,7 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
                 worst[b] = ratio if ratio > worst[b] else worst[b]
 
 
-@jit_noalias
+@jit_noalias(borrowing=True)
 def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, exact_arm,
           truncate, x, y, vx, vy, omega, slip, ledger, dvx, dvy, domega, dslip, hertz, k_coef,
           cn_coef, ct_coef, mu, history, yield_overlap, yield_force, plastic_slope, recovery,
@@ -198,23 +212,8 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
                           hertz[q, b], k_coef[q, b], cn_coef[q, b], ct_coef[q, b], mu[q, b],
                           yield_overlap[q, b], yield_force[q, b], plastic_slope[q, b],
                           recovery[q, b], coulomb_total, exact_arm, truncate, True)
-            reset = 0.0 if old != 0.0 else old
-            truncated = r[6] if r[0] != 0.0 else reset
-            slip[q, b] = truncated if truncate != 0 else old
-            if history is not None:
-                held = history[q, b]
-                kept = 0.0 if held != 0.0 else held
-                raised = r[15] if r[0] != 0.0 else kept
-                history[q, b] = raised if truncate != 0 else held
-                rate_pl[b] += r[16]
-            ledger[dem.FRICTION_LOSS, b] += r[8]
-            dslip[q, b] = r[7]
-            rate_dn[b] += r[9]
-            rate_dt[b] += r[10]
-            rate_dc[b] += r[11]
-            rate_wk[b] += r[12]
-            elastic[b] += r[13]
-            spring[b] += r[14]
+            _keep(q, b, r, old, truncate, slip, history, ledger, dslip, rate_dn, rate_dt,
+                  rate_dc, rate_wk, rate_pl, elastic, spring)
             dvx[i, b] -= r[2]
             dvy[i, b] -= r[3]
             domega[i, b] -= r[4]

@@ -249,6 +249,18 @@ def pre_truncation_rates(slip_before, slip_after, slip_rate, overlap, rate_n, k_
     return extra_dc, extra_wk
 
 
+# An evaluation's sums, in this order: the ledger rates D_n', D_t', D_c', W_K', W_p' [W]
+# (dem.N_LEDGER of them, the ledger's order) and the elastic energies PE, E_s [J]
+NO_SUMS = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@jit(forceinline=True)
+def add_sums(sums, r_dn, r_dt, r_dc, r_wk, r_pl, pe, es):
+    """``sums`` (:data:`NO_SUMS`' layout) with one contact's terms added, each to its own."""
+    return (sums[0] + r_dn, sums[1] + r_dt, sums[2] + r_dc, sums[3] + r_wk, sums[4] + r_pl,
+            sums[5] + pe, sums[6] + es)
+
+
 @jit(forceinline=True)
 def row_step(pair_coef):
     """Pair c's coefficient row is c * row_step: 1, or 0 where one row serves every pair
