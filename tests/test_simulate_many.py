@@ -115,13 +115,18 @@ def test_configs_that_cannot_share_a_kernel_run_alone():
 THORNTON_ARRAYS = ("history", "yield_overlap", "yield_force", "plastic_slope", "recovery")
 
 
-def lane_arguments(function, lanes=8, rows=4, thornton=False):
+MIDSTEP_ARRAYS = ("hvx", "hvy", "homega", "before")
+
+
+def lane_arguments(function, lanes=8, rows=4, thornton=False, verlet=False):
     """Arguments of the types granchan.ensemble passes to a kernels.lane_law loop (a Hertz
-    batch's: None for Thornton's arrays)."""
+    batch's: None for Thornton's arrays; an RK4 batch's: None for the mid-step's)."""
     made = []
     for name in inspect.signature(function).parameters:
-        if name in THORNTON_ARRAYS and not thornton:
+        if name in THORNTON_ARRAYS and not thornton or name in MIDSTEP_ARRAYS and not verlet:
             made.append(None)
+        elif name == "mid_dt":
+            made.append(1e-7 if verlet else 0.0)
         elif name in ("lo", "hi", "truncate"):
             made.append(lanes if name == "hi" else 0)
         elif name in ("coulomb_total", "exact_arm"):
@@ -140,9 +145,10 @@ def lane_arguments(function, lanes=8, rows=4, thornton=False):
     return made
 
 
+@pytest.mark.parametrize("verlet", [False, True], ids=["rk4", "verlet"])
 @pytest.mark.parametrize("thornton", [False, True], ids=["hertz", "thornton"])
 @pytest.mark.parametrize("loop", ["pairs", "walls"])
-def test_the_ensemble_law_compiles_to_packed_sqrt(loop, thornton):
+def test_the_ensemble_law_compiles_to_packed_sqrt(loop, thornton, verlet):
     flags = ""
     if platform.system() == "Linux":
         with open("/proc/cpuinfo") as cpuinfo:
@@ -152,14 +158,14 @@ def test_the_ensemble_law_compiles_to_packed_sqrt(loop, thornton):
     # a fresh compile of the same source and flags (Numba disables inspecting cached code)
     kernel = getattr(lane_law, loop)
     fresh = _jit.uncached(kernel)
-    fresh(*lane_arguments(kernel, thornton=thornton))
+    fresh(*lane_arguments(kernel, thornton=thornton, verlet=verlet))
     asm = fresh.inspect_asm(fresh.signatures[0])
     packed_sqrt = re.findall(r"vsqrtpd\s+%[yz]mm", asm)
     assert packed_sqrt  # packed sqrt: the law runs lanes in vectors
     assert re.search(r"vdivpd\s+%[yz]mm", asm)
     if thornton:  # a Hertz batch's loop has no Thornton branch (None arguments prune it)
         hertz = _jit.uncached(kernel)
-        hertz(*lane_arguments(kernel))
+        hertz(*lane_arguments(kernel, verlet=verlet))
         asm = hertz.inspect_asm(hertz.signatures[0])
         assert len(packed_sqrt) > len(re.findall(r"vsqrtpd\s+%[yz]mm", asm))
 

@@ -143,18 +143,18 @@ def new_probe(n_pairs, n_sensors, width):
 
 
 @jit(inline="always")
-def _pairs(lo, hi, src, dst, rows, plastic, topology, options, truncate, probe):
+def _pairs(lo, hi, src, dst, rows, plastic, topology, options, truncate, probe, mid):
     """Every pair contact's law for lanes lo:hi, added to dst and the probe sums."""
     lane_law.pairs(lo, hi, topology.pair_i, topology.pair_j, topology.radius, options[0],
                    options[1], truncate, src[0], src[1], src[2], src[3], src[5], src[6],
                    src[8], dst[2], dst[3], dst[5], dst[6], rows[0], rows[1], rows[2], rows[3],
                    rows[4], plastic[0], plastic[1], plastic[2], plastic[3], plastic[4],
                    probe[0], probe[1], probe[2], probe[3], probe[13], probe[4], probe[5],
-                   probe[6], probe[10], probe[9])
+                   probe[6], probe[10], probe[9], mid[0], mid[1], mid[2], mid[3], mid[4])
 
 
 @jit(inline="always")
-def _walls(lo, hi, src, dst, rows, plastic, topology, options, truncate, probe):
+def _walls(lo, hi, src, dst, rows, plastic, topology, options, truncate, probe, mid):
     """Every wall contact's law for lanes lo:hi, added to dst and the probe sums."""
     lane_law.walls(lo, hi, topology.wall_of, topology.wall_particle, topology.radius,
                    topology.wall_point, topology.wall_normal, options[0], options[1],
@@ -162,13 +162,19 @@ def _walls(lo, hi, src, dst, rows, plastic, topology, options, truncate, probe):
                    dst[3], dst[5], dst[7], rows[0], rows[1], rows[2], rows[3], rows[4],
                    plastic[0], plastic[1], plastic[2], plastic[3], plastic[4], probe[0],
                    probe[1], probe[2], probe[3], probe[13], probe[4], probe[5], probe[6],
-                   probe[10])
+                   probe[10], mid[0], mid[1], mid[2], mid[3], mid[5])
+
+
+# RK4's (no) mid-step update of an evaluation: lane_law.pairs / walls prune it by type
+NO_MIDSTEP = (0.0, None, None, None, None, None)
 
 
 @jit(inline="always")
 def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, pair_plastic, wall_plastic, topology,
-              options, truncate, probe):
-    """:func:`dem.evaluate` for lanes lo:hi (sensor sums: :func:`lanes.sensors`)."""
+              options, truncate, probe, mid):
+    """:func:`dem.evaluate` for lanes lo:hi (sensor sums: :func:`lanes.sensors`); ``mid``
+    (dt, hvx, hvy, homega, pair_before, wall_before): Verlet's mid-step slip update,
+    fused into the contact loops (:data:`NO_MIDSTEP`: none)."""
     lanes.clear(lo, hi, dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], src[2], src[3], src[5])
     rate_dn, rate_dt, rate_dc, rate_wk = probe[0], probe[1], probe[2], probe[3]
     elastic, spring, worst, rate_pl = probe[4], probe[5], probe[6], probe[13]
@@ -181,8 +187,8 @@ def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, pair_plastic, wall_plastic
         elastic[b] = 0.0
         spring[b] = 0.0
         worst[b] = 0.0
-    _pairs(lo, hi, src, dst, pair_rows, pair_plastic, topology, options, truncate, probe)
-    _walls(lo, hi, src, dst, wall_rows, wall_plastic, topology, options, truncate, probe)
+    _pairs(lo, hi, src, dst, pair_rows, pair_plastic, topology, options, truncate, probe, mid)
+    _walls(lo, hi, src, dst, wall_rows, wall_plastic, topology, options, truncate, probe, mid)
     lanes.accelerations(lo, hi, dst[2], dst[3], dst[5], topology.mass, topology.inertia)
     dledger = dst[8]
     for b in range(lo, hi):
@@ -224,7 +230,8 @@ def integrate(step, state, k_stage, acc, stage, pair_rows, wall_rows, pair_plast
             source = state if stage_index == 0 else stage
             target = acc if stage_index == 0 else k_stage
             _evaluate(lo, hi, source, target, pair_rows, wall_rows, pair_plastic,
-                      wall_plastic, topology, options, 1 if stage_index == 0 else 0, probe)
+                      wall_plastic, topology, options, 1 if stage_index == 0 else 0, probe,
+                      NO_MIDSTEP)
             if stage_index == 0:
                 if step % schedule.sensor_every == 0:
                     lanes.sensors(lo, hi, topology, probe)
@@ -282,10 +289,10 @@ def integrate_verlet(step, state, deriv, carry, scratch, pair_rows, wall_rows, p
     wall_before = scratch[4]
     extra_dc = scratch[5]
     extra_wk = scratch[6]
-    exact_arm = options[1]
+    midstep = (dt, scratch[0], scratch[1], scratch[2], pair_before, wall_before)
     if step == 0:
         _evaluate(lo, hi, state, deriv, pair_rows, wall_rows, pair_plastic, wall_plastic,
-                  topology, options, 1, probe)
+                  topology, options, 1, probe, NO_MIDSTEP)
         lane_verlet.keep(lo, hi, deriv[2], deriv[3], deriv[5], dledger, carry[0], carry[1],
                          carry[2], rates)
         lanes.sensors(lo, hi, topology, probe)
@@ -303,18 +310,10 @@ def integrate_verlet(step, state, deriv, carry, scratch, pair_rows, wall_rows, p
             lane_verlet.kick_drift(lo, hi, dt, state[0], state[1], state[2], state[3],
                                    state[4], state[5], carry[0], carry[1], carry[2],
                                    scratch[0], scratch[1], scratch[2])
-        lane_verlet.midpoint_pairs(lo, hi, dt, exact_arm, topology.pair_i, topology.pair_j,
-                                   topology.radius, state[0], state[1], scratch[0],
-                                   scratch[1], scratch[2], pair_rows[1], state[6])
-        lane_verlet.midpoint_walls(lo, hi, dt, exact_arm, topology.wall_of,
-                                   topology.wall_particle, topology.radius,
-                                   topology.wall_point, topology.wall_normal, state[0],
-                                   state[1], scratch[0], scratch[1], scratch[2], wall_rows[1],
-                                   state[7])
-        lane_verlet.half_ledger(lo, hi, half, ledger, rates, state[6], state[7], pair_before,
-                                wall_before)
+        lane_verlet.half_ledger(lo, hi, half, ledger, rates)
+        # (each contact's mid-step slip update, then its law: one pass)
         _evaluate(lo, hi, state, deriv, pair_rows, wall_rows, pair_plastic, wall_plastic,
-                  topology, options, 1, probe)
+                  topology, options, 1, probe, midstep)
         # (the truncation's rates at the corrected velocities, before they are written)
         lane_verlet.truncation_pairs(lo, hi, half, topology.pair_i, topology.pair_j,
                                      topology.radius, state[0], state[1], scratch[0],

@@ -114,7 +114,8 @@ def _skip_history(lo, hi, c, history):
 def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x, y, vx, vy,
           omega, slip, ledger, dvx, dvy, domega, dslip, hertz, k_coef, cn_coef, ct_coef, mu,
           history, yield_overlap, yield_force, plastic_slope, recovery, rate_dn, rate_dt,
-          rate_dc, rate_wk, rate_pl, elastic, spring, worst, overlap, pair_fx):
+          rate_dc, rate_wk, rate_pl, elastic, spring, worst, overlap, pair_fx, mid_dt, hvx,
+          hvy, homega, before):
     """Every pair contact's law for lanes lo:hi, added to the derivatives and sums.
 
     x ... omega (N, B), slip, dslip (P, B), ledger (N_LEDGER, B): the source state and
@@ -124,11 +125,30 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
     yield_overlap ... recovery (P, B)); rate_dn ... worst (B,): the evaluation's
     sums (rate_pl only with Thornton; worst only at step start, when truncating: the
     samples read it then); overlap (B,): scratch; pair_fx (P, B): each pair's x-force.
+    Velocity Verlet's mid-step slip update (verlet.integrate's step 2) is done here, on
+    each contact just before its law, as dem.evaluate does: slip += mid_dt v_t(mid-step)
+    from the half-step velocities hvx, hvy, homega (N, B), and the slip reached is
+    kept in before (P, B); RK4 passes None for the four arrays (pruned by type).
     """
     first, end = lanes.unsigned(lo, hi)
+    half = 0.5 * mid_dt
     for c in range(pair_i.shape[0]):
         i = pair_i[c]
         j = pair_j[c]
+        if hvx is not None:  # (pruned by type: RK4)
+            for b in range(first, end):
+                rate = 0.0
+                if k_coef[c, b] > 0.0:
+                    radius_i = radius[i, b]
+                    radius_j = radius[j, b]
+                    xi = x[i, b] - half * hvx[i, b]
+                    yi = y[i, b] - half * hvy[i, b]
+                    rate = midpoint.pair_slip_rate(
+                        (x[j, b] - half * hvx[j, b]) - xi, (y[j, b] - half * hvy[j, b]) - yi,
+                        radius_i + radius_j, hvx[i, b] - hvx[j, b], hvy[i, b] - hvy[j, b],
+                        homega[i, b], homega[j, b], radius_i, radius_j, exact_arm)
+                slip[c, b] += mid_dt * rate
+                before[c, b] = slip[c, b]
         touching = 0  # in any lane (the scalar kernel's test; NaN counts as touching)
         for b in range(first, end):
             dx = x[j, b] - x[i, b]
@@ -178,10 +198,12 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
 def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, exact_arm,
           truncate, x, y, vx, vy, omega, slip, ledger, dvx, dvy, domega, dslip, hertz, k_coef,
           cn_coef, ct_coef, mu, history, yield_overlap, yield_force, plastic_slope, recovery,
-          rate_dn, rate_dt, rate_dc, rate_wk, rate_pl, elastic, spring, worst, overlap):
-    """Every wall contact's law for lanes lo:hi, as :func:`pairs` (slip, dslip,
+          rate_dn, rate_dt, rate_dc, rate_wk, rate_pl, elastic, spring, worst, overlap, mid_dt,
+          hvx, hvy, homega, before):
+    """Every wall contact's law for lanes lo:hi, as :func:`pairs` (slip, dslip, before,
     history ... recovery (Q, B))."""
     first, end = lanes.unsigned(lo, hi)
+    half = 0.5 * mid_dt
     for q in range(wall_of.shape[0]):
         i = wall_particle[q]
         w = wall_of[q]
@@ -189,6 +211,18 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
         point_y = point[w, 1]
         normal_x = normal[w, 0]
         normal_y = normal[w, 1]
+        if hvx is not None:  # (pruned by type: RK4)
+            for b in range(first, end):
+                rate = 0.0
+                if k_coef[q, b] > 0.0:
+                    xi = x[i, b] - half * hvx[i, b]
+                    yi = y[i, b] - half * hvy[i, b]
+                    dist = (xi - point[w, 0]) * normal[w, 0] + (yi - point[w, 1]) * normal[w, 1]
+                    rate = midpoint.wall_slip_rate(dist, radius[i, b], hvx[i, b], hvy[i, b],
+                                                  homega[i, b], normal[w, 0], normal[w, 1],
+                                                  exact_arm)
+                slip[q, b] += mid_dt * rate
+                before[q, b] = slip[q, b]
         touching = 0
         for b in range(first, end):
             dist = (x[i, b] - point_x) * normal_x + (y[i, b] - point_y) * normal_y

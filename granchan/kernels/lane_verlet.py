@@ -4,20 +4,19 @@ Each function is :mod:`granchan.kernels.verlet`'s function of the same name
 lane by lane, the same arithmetic in the same order, so every lane is its
 single run bit for bit: ``kick_drift`` and ``correct`` (steps 1 and 4; ``correct``
 with ``kick`` is verlet.correct_kick, the next step's 1 in the same pass),
-the mid-step slip update (step 2: d_t += dt v_t at mid-step, for pairs and walls;
-kernels.midpoint),
 ``truncation_rates`` (D_c' and W_K' at the untruncated minus the truncated
 slips, for the ledger's trapezoid). Field arrays are (rows, B), the lane
 index last; each is its own allocation of the batch (``jit_noalias``).
-The mid-step and truncation loops branch per lane (as the scalar kernel
-does: a contact without K, or not touching at mid-step, gets a zero rate).
+The mid-step slip update (step 2: d_t += dt v_t at mid-step) is done in the
+contact loops (kernels/lane_law.py), as the scalar evaluation does it. The
+truncation loops branch per lane, as the scalar kernel does.
 """
 
 import math
 import sys
 
 from granchan.kernels import _jit, dem, lanes, law, midpoint, neighbors, plastic
-from granchan.kernels._jit import jit_noalias
+from granchan.kernels._jit import jit, jit_noalias
 
 
 @jit_noalias
@@ -67,52 +66,25 @@ def correct(lo, hi, dt, kick, x, y, vx, vy, angle, omega, dvx, dvy, domega, ax, 
             alpha[p, b] = domega[p, b]
 
 
-@jit_noalias
-def midpoint_pairs(lo, hi, dt, exact_arm, pair_i, pair_j, radius, x, y, hvx, hvy, homega,
-                   k_coef, slip):
-    """The mid-step slip update of the pairs (kernels.midpoint): slip += dt v_t(mid-step)
-    (0 without K or apart)."""
-    half = 0.5 * dt
-    first, end = lanes.unsigned(lo, hi)
-    for c in range(pair_i.shape[0]):
-        i = pair_i[c]
-        j = pair_j[c]
-        for b in range(first, end):
-            rate = 0.0
-            if k_coef[c, b] > 0.0:
-                radius_i = radius[i, b]
-                radius_j = radius[j, b]
-                xi = x[i, b] - half * hvx[i, b]
-                yi = y[i, b] - half * hvy[i, b]
-                rate = midpoint.pair_slip_rate(
-                    (x[j, b] - half * hvx[j, b]) - xi, (y[j, b] - half * hvy[j, b]) - yi,
-                    radius_i + radius_j, hvx[i, b] - hvx[j, b], hvy[i, b] - hvy[j, b],
-                    homega[i, b], homega[j, b], radius_i, radius_j, exact_arm)
-            slip[c, b] += dt * rate
+@jit(inline="always")
+def _truncated(slip, before, c, b):
+    """Whether lane b of contact c counts in the truncation rates: the truncation changed
+    its slip, to a non-zero limit (verlet.truncation_rates' rule)."""
+    after = slip[c, b]
+    return not (after == before[c, b] or after == 0.0)
 
 
-@jit_noalias
-def midpoint_walls(lo, hi, dt, exact_arm, wall_of, wall_particle, radius, point, normal, x, y,
-                   hvx, hvy, homega, k_coef, slip):
-    """The mid-step slip update of the walls, as :func:`midpoint_pairs`."""
-    half = 0.5 * dt
-    first, end = lanes.unsigned(lo, hi)
-    for q in range(wall_of.shape[0]):
-        i = wall_particle[q]
-        w = wall_of[q]
-        for b in range(first, end):
-            rate = 0.0
-            if k_coef[q, b] > 0.0:
-                xi = x[i, b] - half * hvx[i, b]
-                yi = y[i, b] - half * hvy[i, b]
-                dist = (xi - point[w, 0]) * normal[w, 0] + (yi - point[w, 1]) * normal[w, 1]
-                rate = midpoint.wall_slip_rate(dist, radius[i, b], hvx[i, b], hvy[i, b],
-                                              homega[i, b], normal[w, 0], normal[w, 1],
-                                              exact_arm)
-            slip[q, b] += dt * rate
+@jit(inline="always")
+def _add_rates(c, b, slip, before, dslip, k_coef, overlap, rate_n, extra_dc, extra_wk):
+    """Lane b of contact c's D_c' and W_K' at its slip before minus after the truncation
+    (law.pre_truncation_rates), added to the lane's sums."""
+    dc, wk = law.pre_truncation_rates(before[c, b], slip[c, b], dslip[c, b], overlap, rate_n,
+                                      k_coef[c, b])
+    extra_dc[b] += dc
+    extra_wk[b] += wk
 
 
-@jit_noalias
+@jit_noalias(borrowing=True)
 def truncation_pairs(lo, hi, half, pair_i, pair_j, radius, x, y, hvx, hvy, dvx, dvy, slip,
                      before, dslip, k_coef, extra_dc, extra_wk):
     """verlet.truncation_rates' pairs: each lane's sums (extra_dc, extra_wk (B,), set
@@ -126,9 +98,7 @@ def truncation_pairs(lo, hi, half, pair_i, pair_j, radius, x, y, hvx, hvy, dvx, 
         i = pair_i[c]
         j = pair_j[c]
         for b in range(first, end):
-            after = slip[c, b]
-            old = before[c, b]
-            if after == old or after == 0.0:
+            if not _truncated(slip, before, c, b):
                 continue
             dx = x[j, b] - x[i, b]
             dy = y[j, b] - y[i, b]
@@ -137,13 +107,10 @@ def truncation_pairs(lo, hi, half, pair_i, pair_j, radius, x, y, hvx, hvy, dvx, 
             rate_n = (((hvx[i, b] + half * dvx[i, b]) - (hvx[j, b] + half * dvx[j, b])) * dx
                       + ((hvy[i, b] + half * dvy[i, b]) - (hvy[j, b] + half * dvy[j, b]))
                       * dy) / dist
-            dc, wk = law.pre_truncation_rates(old, after, dslip[c, b], overlap, rate_n,
-                                              k_coef[c, b])
-            extra_dc[b] += dc
-            extra_wk[b] += wk
+            _add_rates(c, b, slip, before, dslip, k_coef, overlap, rate_n, extra_dc, extra_wk)
 
 
-@jit_noalias
+@jit_noalias(borrowing=True)
 def truncation_walls(lo, hi, half, wall_of, wall_particle, radius, point, normal, x, y, hvx,
                      hvy, dvx, dvy, slip, before, dslip, k_coef, extra_dc, extra_wk):
     """verlet.truncation_rates' walls, added to the pairs' sums (:func:`truncation_pairs`)."""
@@ -152,17 +119,13 @@ def truncation_walls(lo, hi, half, wall_of, wall_particle, radius, point, normal
         i = wall_particle[q]
         w = wall_of[q]
         for b in range(first, end):
-            after = slip[q, b]
-            old = before[q, b]
-            if after == old or after == 0.0:
+            if not _truncated(slip, before, q, b):
                 continue
             dist = (x[i, b] - point[w, 0]) * normal[w, 0] + (y[i, b] - point[w, 1]) * normal[w, 1]
             rate_n = -((hvx[i, b] + half * dvx[i, b]) * normal[w, 0]
                        + (hvy[i, b] + half * dvy[i, b]) * normal[w, 1])
-            dc, wk = law.pre_truncation_rates(old, after, dslip[q, b], radius[i, b] - dist,
-                                              rate_n, k_coef[q, b])
-            extra_dc[b] += dc
-            extra_wk[b] += wk
+            _add_rates(q, b, slip, before, dslip, k_coef, radius[i, b] - dist, rate_n, extra_dc,
+                       extra_wk)
 
 
 @jit_noalias
@@ -180,18 +143,12 @@ def keep(lo, hi, dvx, dvy, domega, dledger, ax, ay, alpha, rates):
 
 
 @jit_noalias
-def half_ledger(lo, hi, half, ledger, rates, pair_slip, wall_slip, pair_before, wall_before):
-    """The trapezoid's first half, L += dt/2 r_n, and the slips before the evaluation."""
+def half_ledger(lo, hi, half, ledger, rates):
+    """The trapezoid's first half, L += dt/2 r_n."""
     first, end = lanes.unsigned(lo, hi)
     for k in range(ledger.shape[0]):
         for b in range(first, end):
             ledger[k, b] += half * rates[k, b]
-    for c in range(pair_slip.shape[0]):
-        for b in range(first, end):
-            pair_before[c, b] = pair_slip[c, b]
-    for q in range(wall_slip.shape[0]):
-        for b in range(first, end):
-            wall_before[q, b] = wall_slip[q, b]
 
 
 @jit_noalias
