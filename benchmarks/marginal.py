@@ -12,6 +12,10 @@ few per cent. To compare two checkouts, run it alternately in each:
     cd OTHER && PYTHONPATH=OTHER python /path/to/benchmarks/marginal.py
 
 (issue 21's "single run, 1-2-1 + rotation, dt 1e-7, marginal cost per bead-step").
+``--config`` times another config the same way, 2000 and 6000 steps of ``--dt``
+(0: the config's own step), e.g. the 3D packing:
+
+    python benchmarks/marginal.py --config configs/fcc-impact.toml --dt 0
 """
 
 from __future__ import annotations
@@ -26,12 +30,16 @@ from granchan.simulation import simulate
 CONFIG = Path("configs") / "hex121.toml"
 
 
-def marginal(integrator: str, repeat: int) -> tuple[float, int]:
-    """(ns per bead-step of one more step, beads)."""
-    base = load_config(CONFIG).with_overrides({
-        "solver.dt": 1e-7, "solver.integrator": integrator, "solver.output_every": 100000,
+def marginal(integrator: str, repeat: int, config: Path = CONFIG,
+             dt: float = 1e-7) -> tuple[float, int]:
+    """(ns per bead-step of one more step, beads); dt 0: the config's own."""
+    base = load_config(config).with_overrides({
+        "solver.integrator": integrator, "solver.output_every": 100000,
         "solver.sensor_every": 10})
-    short, long = (base.with_overrides({"solver.duration": d}) for d in (2e-4, 6e-4))
+    if dt > 0.0:
+        base = base.with_overrides({"solver.dt": dt})
+    step = base.solver.dt
+    short, long = (base.with_overrides({"solver.duration": k * step}) for k in (2000, 6000))
     beads = simulate(short).packing.size  # (also loads the kernels)
     t_short = min(_cpu(short) for _ in range(repeat))
     t_long = min(_cpu(long) for _ in range(repeat))
@@ -47,11 +55,13 @@ def _cpu(config) -> float:
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--config", type=Path, default=CONFIG)
+    parser.add_argument("--dt", type=float, default=1e-7, help="[s]; 0: the config's own")
     args = parser.parse_args(argv)
     for integrator in ("rk4", "verlet"):
-        cost, beads = marginal(integrator, args.repeat)
-        print(f"{CONFIG.name} ({beads} beads), {integrator:6s} {cost:6.1f} ns per bead-step "
-              "(marginal, CPU time)")
+        cost, beads = marginal(integrator, args.repeat, args.config, args.dt)
+        print(f"{args.config.name} ({beads} beads), {integrator:6s} {cost:6.1f} ns per "
+              "bead-step (marginal, CPU time)")
 
 
 if __name__ == "__main__":
