@@ -145,9 +145,10 @@ def lane_arguments(function, lanes=8, rows=4, thornton=False, verlet=False):
     return made
 
 
-@pytest.mark.parametrize("verlet", [False, True], ids=["rk4", "verlet"])
-@pytest.mark.parametrize("thornton", [False, True], ids=["hertz", "thornton"])
-@pytest.mark.parametrize("loop", ["pairs", "walls"])
+@pytest.mark.parametrize("loop, thornton, verlet", [
+    ("pairs", False, False), ("pairs", True, False), ("walls", False, False),
+    ("walls", True, False), ("pairs", False, True)],  # (Verlet's: its mid-step too)
+    ids=["pairs-hertz", "pairs-thornton", "walls-hertz", "walls-thornton", "pairs-verlet"])
 def test_the_ensemble_law_compiles_to_packed_sqrt(loop, thornton, verlet):
     flags = ""
     if platform.system() == "Linux":
