@@ -158,18 +158,18 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
                 xi_y += mid_dt * r_y
                 xi_z += mid_dt * r_z
         law_out = law3.contact_law3(
-                overlap, inverse, dx * inverse, dy * inverse, dz * inverse,
-                state[vel + 3 * i] - state[vel + 3 * j],
-                state[vel + 3 * i + 1] - state[vel + 3 * j + 1],
-                state[vel + 3 * i + 2] - state[vel + 3 * j + 2],
-                arm_i * state[om + 3 * i] + arm_j * state[om + 3 * j],
-                arm_i * state[om + 3 * i + 1] + arm_j * state[om + 3 * j + 1],
-                arm_i * state[om + 3 * i + 2] + arm_j * state[om + 3 * j + 2],
-                xi_x, xi_y, xi_z, state[held] if plastic else 0.0,
-                pair_coef[r, 0], pair_coef[r, 1], pair_coef[r, 2], pair_coef[r, 3],
-                pair_coef[r, 4], pair_coef[r, 5] if plastic else math.inf,
-                pair_coef[r, 6] if plastic else 0.0, pair_coef[r, 7] if plastic else 0.0,
-                pair_coef[r, 8] if plastic else 0.0, coulomb_total, truncate)
+            overlap, inverse, dx * inverse, dy * inverse, dz * inverse,
+            state[vel + 3 * i] - state[vel + 3 * j],
+            state[vel + 3 * i + 1] - state[vel + 3 * j + 1],
+            state[vel + 3 * i + 2] - state[vel + 3 * j + 2],
+            arm_i * state[om + 3 * i] + arm_j * state[om + 3 * j],
+            arm_i * state[om + 3 * i + 1] + arm_j * state[om + 3 * j + 1],
+            arm_i * state[om + 3 * i + 2] + arm_j * state[om + 3 * j + 2],
+            xi_x, xi_y, xi_z, state[held] if plastic else 0.0,
+            pair_coef[r, 0], pair_coef[r, 1], pair_coef[r, 2], pair_coef[r, 3],
+            pair_coef[r, 4], pair_coef[r, 5] if plastic else math.inf,
+            pair_coef[r, 6] if plastic else 0.0, pair_coef[r, 7] if plastic else 0.0,
+            pair_coef[r, 8] if plastic else 0.0, coulomb_total, truncate)
         if mid_on and (law_out[6] != xi_x or law_out[7] != xi_y or law_out[8] != xi_z):
             _note_change(changed, before, c, xi_x, xi_y, xi_z)
         sums = keep3(state, deriv, at, slot, held, i, arm_i, plastic, truncate or mid_on,
@@ -219,15 +219,15 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
                 xi_z += mid_dt * r_z
         # n from the centre towards the wall: minus the inward normal; j is the wall
         law_out = law3.contact_law3(
-                overlap, 0.0, -wall_normal[w, 0], -wall_normal[w, 1], -wall_normal[w, 2],
-                state[vel + 3 * i], state[vel + 3 * i + 1], state[vel + 3 * i + 2],
-                arm * state[om + 3 * i], arm * state[om + 3 * i + 1],
-                arm * state[om + 3 * i + 2], xi_x, xi_y, xi_z,
-                state[held] if plastic else 0.0,
-                wall_coef[q, 0], wall_coef[q, 1], wall_coef[q, 2], wall_coef[q, 3],
-                wall_coef[q, 4], wall_coef[q, 5] if plastic else math.inf,
-                wall_coef[q, 6] if plastic else 0.0, wall_coef[q, 7] if plastic else 0.0,
-                wall_coef[q, 8] if plastic else 0.0, coulomb_total, truncate)
+            overlap, 0.0, -wall_normal[w, 0], -wall_normal[w, 1], -wall_normal[w, 2],
+            state[vel + 3 * i], state[vel + 3 * i + 1], state[vel + 3 * i + 2],
+            arm * state[om + 3 * i], arm * state[om + 3 * i + 1],
+            arm * state[om + 3 * i + 2], xi_x, xi_y, xi_z,
+            state[held] if plastic else 0.0,
+            wall_coef[q, 0], wall_coef[q, 1], wall_coef[q, 2], wall_coef[q, 3],
+            wall_coef[q, 4], wall_coef[q, 5] if plastic else math.inf,
+            wall_coef[q, 6] if plastic else 0.0, wall_coef[q, 7] if plastic else 0.0,
+            wall_coef[q, 8] if plastic else 0.0, coulomb_total, truncate)
         if mid_on and (law_out[6] != xi_x or law_out[7] != xi_y or law_out[8] != xi_z):
             _note_change(changed, before, n_pairs + q, xi_x, xi_y, xi_z)
         sums = keep3(state, deriv, at, slot, held, i, arm, plastic, truncate or mid_on,

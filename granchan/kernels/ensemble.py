@@ -291,8 +291,11 @@ def integrate_verlet(step, state, deriv, carry, scratch, pair_rows, wall_rows, p
     extra_wk = scratch[6]
     midstep = (dt, scratch[0], scratch[1], scratch[2], pair_before, wall_before)
     if step == 0:
+        # (no mid-step at the initial state: the loop's arguments with dt 0, so that the
+        # batch compiles one contact loop, not RK4's too)
         _evaluate(lo, hi, state, deriv, pair_rows, wall_rows, pair_plastic, wall_plastic,
-                  topology, options, 1, probe, NO_MIDSTEP)
+                  topology, options, 1, probe,
+                  (0.0, scratch[0], scratch[1], scratch[2], pair_before, wall_before))
         lane_verlet.keep(lo, hi, deriv[2], deriv[3], deriv[5], dledger, carry[0], carry[1],
                          carry[2], rates)
         lanes.sensors(lo, hi, topology, probe)

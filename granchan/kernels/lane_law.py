@@ -128,14 +128,16 @@ def pairs(lo, hi, pair_i, pair_j, radius, coulomb_total, exact_arm, truncate, x,
     Velocity Verlet's mid-step slip update (verlet.integrate's step 2) is done here, on
     each contact just before its law, as dem.evaluate does: slip += mid_dt v_t(mid-step)
     from the half-step velocities hvx, hvy, homega (N, B), and the slip reached is
-    kept in before (P, B); RK4 passes None for the four arrays (pruned by type).
+    kept in before (P, B). RK4 passes None for the four arrays (pruned by type);
+    Verlet's step 0, which has no mid-step, passes its arrays with mid_dt 0 (one
+    compiled loop for the whole Verlet batch).
     """
     first, end = lanes.unsigned(lo, hi)
     half = 0.5 * mid_dt
     for c in range(pair_i.shape[0]):
         i = pair_i[c]
         j = pair_j[c]
-        if hvx is not None:  # (pruned by type: RK4)
+        if hvx is not None and mid_dt > 0.0:  # (the first test pruned by type: RK4)
             for b in range(first, end):
                 rate = 0.0
                 if k_coef[c, b] > 0.0:
@@ -211,16 +213,15 @@ def walls(lo, hi, wall_of, wall_particle, radius, point, normal, coulomb_total, 
         point_y = point[w, 1]
         normal_x = normal[w, 0]
         normal_y = normal[w, 1]
-        if hvx is not None:  # (pruned by type: RK4)
+        if hvx is not None and mid_dt > 0.0:  # (the first test pruned by type: RK4)
             for b in range(first, end):
                 rate = 0.0
                 if k_coef[q, b] > 0.0:
                     xi = x[i, b] - half * hvx[i, b]
                     yi = y[i, b] - half * hvy[i, b]
-                    dist = (xi - point[w, 0]) * normal[w, 0] + (yi - point[w, 1]) * normal[w, 1]
+                    dist = (xi - point_x) * normal_x + (yi - point_y) * normal_y
                     rate = midpoint.wall_slip_rate(dist, radius[i, b], hvx[i, b], hvy[i, b],
-                                                  homega[i, b], normal[w, 0], normal[w, 1],
-                                                  exact_arm)
+                                                  homega[i, b], normal_x, normal_y, exact_arm)
                 slip[q, b] += mid_dt * rate
                 before[q, b] = slip[q, b]
         touching = 0
