@@ -25,6 +25,11 @@ pressure), with RK4 and with velocity Verlet, --width members of the whole paper
 through ``simulate_many`` on one thread against one ``simulate`` of the first member,
 as the cost per member / a single run's (batch / B / single) and the marginal cost
 per member / a single run's ((batch - single) / (B - 1) / single).
+
+``--batch-of-one`` prints what a single run would cost as a batch of one: the
+paper run (configs/hex121.toml, --member-duration) and its Verlet and Thornton
+variants through the ensemble kernel with one lane, against ``simulate`` (the
+single-run kernel), and the ratio (issue 21: "a single run is a batch of one").
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from granchan.ensemble import _Batch
+from granchan.ensemble import _Batch, _run_batch
 from granchan.model.config import load_config
 from granchan.model.geometry import build_packing
 from granchan.model.precompress import precompress
@@ -64,6 +69,17 @@ def member_cost(label, configs, repeat):
     width = len(configs)
     print(f"| {label} | {width} | {single:.3f} | {batch:.3f} | {batch / width / single:.3f} | "
           f"{(batch - single) / (width - 1) / single:.3f} |", flush=True)
+
+
+def batch_of_one(label, config, repeat):
+    """One config as a one-lane ensemble batch against ``simulate``, the same run."""
+    raw = build_packing(config)
+    member = [(0, config, raw, precompress(raw, config))]
+    _run_batch(member)  # compile / load the kernels
+    simulate(config)
+    single = best_of(repeat, lambda: simulate(config))
+    lanes = best_of(repeat, lambda: _run_batch(member))
+    print(f"| {label} | {single:.3f} | {lanes:.3f} | {lanes / single:.2f} |", flush=True)
 
 
 CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
@@ -99,11 +115,24 @@ def main():
     parser.add_argument("--member-cost", action="store_true",
                         help="only the cost per member of a --width batch, Hertz and Thornton")
     parser.add_argument("--width", type=int, default=16, help="members (--member-cost)")
+    parser.add_argument("--batch-of-one", action="store_true",
+                        help="only a single run through the ensemble kernel (one lane)")
     parser.add_argument("--member-duration", type=float, default=2e-3,
                         help="simulated time of each member (--member-cost) [s]")
     args = parser.parse_args()
     global clock
     clock = CLOCK[args.clock]
+    if args.batch_of_one:
+        print(f"({args.clock} clock, best of {args.repeat}; seconds per run)")
+        print("| run | simulate [s] | batch of one [s] | ratio |")
+        print("| --- | --- | --- | --- |")
+        duration = [f"solver.duration={args.member_duration}"]
+        for label, path, extra in (("RK4, Hertz", "configs/hex121.toml", []),
+                                   ("RK4, Thornton", "configs/hex121-plastic.toml", []),
+                                   ("Verlet, Hertz", "configs/hex121.toml",
+                                    ["solver.integrator=verlet"])):
+            batch_of_one(label, load_config(path, overrides=duration + extra), args.repeat)
+        return
     if args.member_cost:
         print(f"({args.clock} clock, best of {args.repeat}; seconds per run)")
         print("| members | B | single run [s] | batch, 1 thread [s] | per member / single | "

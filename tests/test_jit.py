@@ -148,3 +148,20 @@ def test_the_contact_loops_borrow():
     from granchan.kernels import dem, dem3, lane_law
     for kernel in (dem.evaluate, dem3.evaluate3, lane_law.pairs, lane_law.walls):
         assert issubclass(kernel._compiler.pipeline_class, _jit._BorrowingCompiler), kernel
+
+
+def test_the_time_loops_per_step_kernels_borrow():
+    # each call of a kernel compiled with NRT counts references on every array it is
+    # passed or unpacks from a tuple: 58% of a one-lane ensemble run and 13% of a single
+    # Verlet run went to NRT_incref / NRT_decref (docs/kernels.md, "Reference counts
+    # in the time loops")
+    from granchan.kernels import dem, ensemble, record3, verlet, verlet3
+    kernels = (ensemble.integrate, ensemble.integrate_verlet, dem.record_step,
+               dem.record_sample, dem.store_energy, verlet.kick_drift, verlet.correct,
+               verlet.correct_kick, verlet.truncation_rates, verlet._record,
+               verlet3.kick_drift3, verlet3.correct3, verlet3.correct_kick3,
+               verlet3.truncation_rates3, verlet3.record_corrected3, record3.record_step3,
+               record3.store_energy3, record3.normalise_orientations,
+               record3.orientation_rates)
+    for kernel in kernels:
+        assert issubclass(kernel._compiler.pipeline_class, _jit._BorrowingCompiler), kernel

@@ -292,7 +292,7 @@ def _sensor_pair(i, j, fx, sensor_slot, x0, front, back):
             back[s] += fx
 
 
-@jit
+@jit_borrowing
 def store_energy(state, at, mass, inertia, elastic, spring, energy):
     """Fill one energy sample (N_ENERGY,) [J]: KE and KE_rot of ``state`` (layout ``at``),
     the given PE and E_s, and the integrated ledger terms carried in ``state``."""
@@ -306,7 +306,7 @@ def store_energy(state, at, mass, inertia, elastic, spring, energy):
     fill_energy(state, at, kinetic, rotation, elastic, spring, energy)
 
 
-@jit
+@jit_borrowing
 def fill_energy(state, at, kinetic, rotation, elastic, spring, energy):
     """energy (N_ENERGY,) [J] <- KE, KE_rot, PE, E_s and the ledger terms carried in
     ``state`` (the 2D and 3D samples' common part: kernels/record3.py)."""
@@ -318,7 +318,7 @@ def fill_energy(state, at, kinetic, rotation, elastic, spring, energy):
         energy[4 + k] = state[at.ledger + k]
 
 
-@jit
+@jit_borrowing
 def record_step(state, step, at, schedule, probe, outputs):
     """Store step ``step``'s sample (if a sample step) and state (if an output step).
 
@@ -346,7 +346,7 @@ def record_step(state, step, at, schedule, probe, outputs):
     return DONE
 
 
-@jit
+@jit_borrowing
 def record_sample(step, schedule, probe, outputs):
     """Store step ``step``'s sensor forces and energy sample if it is a sample step, and
     check stability there: NOT_FINITE, OVERLAP, LEDGER or DONE (the 2D and 3D loops'
@@ -372,7 +372,7 @@ def record_sample(step, schedule, probe, outputs):
     return DONE
 
 
-@jit
+@jit_borrowing
 def ledger_total(energy):
     """KE + KE_rot + PE + E_s + D_n + D_t + D_c - W_K + W_p [J] for one energy sample
     (W_p last: 0 for Hertz, so the sum is the Hertz ledger's bit for bit)."""

@@ -43,7 +43,7 @@ from collections import namedtuple
 import numpy as np
 from granchan.kernels import (_jit, dem, lane_law, lane_verlet, lanes, law, midpoint, neighbors,
                               plastic)
-from granchan.kernels._jit import jit
+from granchan.kernels._jit import jit, jit_borrowing
 
 RUNNING = lanes.RUNNING  # a lane's status while it runs
 
@@ -199,7 +199,7 @@ def _evaluate(lo, hi, src, dst, pair_rows, wall_rows, pair_plastic, wall_plastic
         dledger[4, b] = rate_pl[b]
 
 
-@jit
+@jit_borrowing
 def integrate(step, state, k_stage, acc, stage, pair_rows, wall_rows, pair_plastic,
               wall_plastic, topology, options, schedule, reference_x, reference_y, outputs,
               lane_state, probe):
@@ -268,7 +268,7 @@ def new_verlet_scratch(n, n_pairs, n_wall, width):
                          zeros(width))
 
 
-@jit
+@jit_borrowing
 def integrate_verlet(step, state, deriv, carry, scratch, pair_rows, wall_rows, pair_plastic,
                      wall_plastic, topology, options, schedule, reference_x, reference_y,
                      outputs, lane_state, probe):

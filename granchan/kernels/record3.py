@@ -10,11 +10,11 @@ import math
 import sys
 
 from granchan.kernels import _jit, dem, law, midpoint, plastic
-from granchan.kernels._jit import jit
+from granchan.kernels._jit import jit, jit_borrowing
 from granchan.kernels.dem import DONE
 
 
-@jit
+@jit_borrowing
 def normalise_orientations(state, n, at):
     """Each orientation quaternion of ``state`` scaled to unit length, in place."""
     for p in range(n):
@@ -25,7 +25,7 @@ def normalise_orientations(state, n, at):
             state[q + a] /= size
 
 
-@jit
+@jit_borrowing
 def orientation_rates(state, deriv, n, at):
     """deriv's orientation block: q' = 1/2 (0, w) q = 1/2 (-w.v, q_w w + w x v), w in the
     lab frame (RK4 integrates it; Verlet turns q by the exact rotation instead)."""
@@ -41,7 +41,7 @@ def orientation_rates(state, deriv, n, at):
         deriv[q + 3] = 0.5 * (qw * wz + wx * qy - wy * qx)
 
 
-@jit
+@jit_borrowing
 def store_energy3(state, at, mass, inertia, elastic, spring, energy):
     """One energy sample (N_ENERGY,) [J] of the 3D ``state``: KE = 1/2 m |v|^2,
     KE_rot = 1/2 I |w|^2, the given PE and E_s, and the integrated ledger terms."""
@@ -58,7 +58,7 @@ def store_energy3(state, at, mass, inertia, elastic, spring, energy):
     dem.fill_energy(state, at, kinetic, rotation, elastic, spring, energy)
 
 
-@jit
+@jit_borrowing
 def record_step3(state, step, at, schedule, probe, outputs):
     """Store step ``step``'s sample and state, as :func:`dem.record_step` does in 2D; the
     orientations are stored normalised."""

@@ -41,7 +41,7 @@ import sys
 import numpy as np
 from granchan.kernels import (_jit, dem, dem3, law, law3, midpoint, neighbors, plastic,
                               record3, verlet3)
-from granchan.kernels._jit import jit
+from granchan.kernels._jit import jit, jit_borrowing
 
 
 def carry_size(n, dimension=2):
@@ -62,7 +62,7 @@ def _slots(p, a, n, at):
     return 2 * n + p, at.omega + p, at.angle + p
 
 
-@jit
+@jit_borrowing
 def kick_drift(state, carry, half_velocity, n, dt, at):
     """Step 1 and the velocity prediction, in place; half_velocity (3N,) gets v_h, w_h."""
     half = 0.5 * dt
@@ -73,7 +73,7 @@ def kick_drift(state, carry, half_velocity, n, dt, at):
             state[s] += drift
 
 
-@jit
+@jit_borrowing
 def correct(state, deriv, carry, half_velocity, n, dt, at):
     """Step 4, in place; keeps a_n+1, alpha_n+1 in carry."""
     half = 0.5 * dt
@@ -85,7 +85,7 @@ def correct(state, deriv, carry, half_velocity, n, dt, at):
             carry[h] = acceleration
 
 
-@jit
+@jit_borrowing
 def correct_kick(state, deriv, carry, half_velocity, n, dt, at):
     """:func:`correct` and the next step's :func:`kick_drift` fused into one pass over the
     beads (their operations, in their order), where nothing reads the corrected
@@ -101,7 +101,7 @@ def correct_kick(state, deriv, carry, half_velocity, n, dt, at):
             state[s] += drift
 
 
-@jit
+@jit_borrowing
 def truncation_rates(state, deriv, half_velocity, dt, slip_before, at, contacts, bodies):
     """(D_c', W_K') summed at untruncated minus truncated slips [W].
 
@@ -165,7 +165,7 @@ def _corrected(half_velocity, deriv, vel, k, half):
 # --------------------------------------------------------------------------
 # The time loop
 # --------------------------------------------------------------------------
-@jit
+@jit_borrowing
 def _record(state, step, at, bodies, schedule, probe, outputs):
     """Samples and outputs of step ``step`` (after its evaluation); returns a dem status.
 
@@ -178,7 +178,7 @@ def _record(state, step, at, bodies, schedule, probe, outputs):
     return dem.record_step(state, step, at, schedule, probe, outputs)
 
 
-@jit
+@jit_borrowing
 def _keep_rates(carry, deriv, n, at):
     """carry <- the evaluation's accelerations, angular accelerations and ledger rates."""
     for k in range(2 * n):

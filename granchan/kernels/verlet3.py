@@ -23,10 +23,10 @@ import math
 import sys
 
 from granchan.kernels import _jit, dem, dem3, law, law3, midpoint, plastic, record3
-from granchan.kernels._jit import jit
+from granchan.kernels._jit import jit, jit_borrowing
 
 
-@jit
+@jit_borrowing
 def kick_drift3(state, carry, half_velocity, n, dt, at):
     """Step 1 and the velocity prediction, in place; half_velocity (6N,) gets v_h, w_h."""
     half = 0.5 * dt
@@ -61,7 +61,7 @@ def _turn(state, q, wx, wy, wz, dt):
     state[q + 3] = c * qz + qw * rz + rx * qy - ry * qx
 
 
-@jit
+@jit_borrowing
 def correct3(state, deriv, carry, half_velocity, n, dt, at, mass, inertia):
     """Step 4, in place; keeps a_n+1, alpha_n+1 in carry. ``deriv`` holds the forces and
     torques (a Verlet evaluation's: dem3.evaluate3 with its midstep on)."""
@@ -77,7 +77,7 @@ def correct3(state, deriv, carry, half_velocity, n, dt, at, mass, inertia):
             carry[3 * n + k] = alpha
 
 
-@jit
+@jit_borrowing
 def correct_kick3(state, deriv, carry, half_velocity, n, dt, at, mass, inertia):
     """Step 4 of this step and step 1 of the next in one pass (:func:`correct3` then
     :func:`kick_drift3`, the same operations in the same order: the same numbers), for a
@@ -102,7 +102,7 @@ def correct_kick3(state, deriv, carry, half_velocity, n, dt, at, mass, inertia):
               half_velocity[w + 2], dt)
 
 
-@jit
+@jit_borrowing
 def truncation_rates3(state, deriv, half_velocity, dt, changed, before, at, contacts,
                       bodies):
     """(D_c', W_K') summed at untruncated minus truncated slips [W] (verlet.truncation_rates
@@ -164,7 +164,7 @@ def truncation_rates3(state, deriv, half_velocity, dt, changed, before, at, cont
     return extra_dc, extra_wk
 
 
-@jit
+@jit_borrowing
 def record_corrected3(state, step, at, bodies, schedule, probe, outputs):
     """Samples and outputs of step ``step`` after its evaluation (KE and KE_rot from the
     corrected velocities, PE and E_s from the evaluation)."""
@@ -175,7 +175,7 @@ def record_corrected3(state, step, at, bodies, schedule, probe, outputs):
     return record3.record_step3(state, step, at, schedule, probe, outputs)
 
 
-@jit
+@jit_borrowing
 def keep_rates3(carry, deriv, n, at):
     """carry <- the evaluation's accelerations, angular accelerations and ledger rates."""
     for k in range(3 * n):
