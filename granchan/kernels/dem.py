@@ -153,11 +153,7 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     for p in range(n):
         deriv[at.angle + p] = state[om + p]
         deriv[om + p] = 0.0
-    sums = law.NO_SUMS
-    deepest = 0.0
-    if sample:
-        front[:] = 0.0
-        back[:] = 0.0
+    sums, deepest = start_sums(sample, front, back)
 
     for c in range(pair_i.shape[0]):
         i, j, row = pair_i[c], pair_j[c], c * step  # (row: its coefficient row)
@@ -233,6 +229,16 @@ def evaluate(state, deriv, contacts, bodies, options, truncate, sample, sensing,
     if sample:
         store_energy(state, at, mass, inertia, sums[N_LEDGER], sums[N_LEDGER + 1], energy)
         worst[0] = deepest
+
+
+@jit(inline="always")
+def start_sums(sample, front, back):
+    """An evaluation's sums at its start, 2D and 3D: (law.NO_SUMS, the largest overlap / R
+    so far); on a sample step the sensor sums ``front``, ``back`` are zeroed."""
+    if sample:
+        front[:] = 0.0
+        back[:] = 0.0
+    return law.NO_SUMS, 0.0
 
 
 @jit(inline="always")

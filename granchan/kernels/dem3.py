@@ -104,11 +104,7 @@ def evaluate3(state, deriv, contacts, bodies, options, truncate, sample, sensing
     if not mid_on:  # (the orientations' rates: orientation_rates, RK4 only)
         for k in range(4 * n):
             deriv[quat + k] = 0.0
-    sums = law.NO_SUMS
-    deepest = 0.0
-    if sample:
-        front[:] = 0.0
-        back[:] = 0.0
+    sums, deepest = dem.start_sums(sample, front, back)
 
     for c in range(pair_i.shape[0]):
         i = pair_i[c]
