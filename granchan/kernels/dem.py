@@ -336,8 +336,7 @@ def record_step(state, step, at, schedule, probe, outputs):
     status = record_sample(step, schedule, probe, outputs)
     if status != DONE:
         return status
-    # (arrays taken out of the tuples once: an attribute access inside a loop
-    # would count references on every pass)
+    # (arrays taken out of the tuples once, before the loop)
     _, _, position, velocity, angle, omega, _ = outputs
     if step % schedule.output_every == 0:
         row = step // schedule.output_every - schedule.state_row0
