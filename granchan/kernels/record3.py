@@ -10,7 +10,7 @@ import math
 import sys
 
 from granchan.kernels import _jit, dem, law, midpoint, plastic
-from granchan.kernels._jit import jit, jit_borrowing
+from granchan.kernels._jit import jit_borrowing
 from granchan.kernels.dem import DONE
 
 
